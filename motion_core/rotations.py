@@ -1,0 +1,303 @@
+"""Rotation conversions, batched over leading dimensions.
+
+Conventions:
+
+* Rotation matrices act on column vectors (``v' = R @ v``).
+* ``expmap_to_rotmat`` is Rodrigues' formula, the same matrix Martinez et al.'s
+  ``expmap2rotmat`` gives; how the data sets' forward kinematics applies it is
+  documented in :mod:`motion_core.kinematics`.
+* Quaternions are ``(w, x, y, z)`` as in Blender, returned with ``w >= 0``.
+* Euler angles are stored ``(x, y, z)`` whatever the order. An order string
+  names the axes in the order they are applied, as Blender's rotation modes do:
+  ``"XYZ"`` means ``R = Rz(z) @ Ry(y) @ Rx(x)`` (scipy's extrinsic ``"xyz"``).
+* :func:`rotmat_to_euler_martinez` is the metric's conversion (Martinez et al.'s
+  ``rotmat2euler``) and is used for nothing else.
+
+Everything is computed in float64 and returned in the input's floating type, so
+float32 inputs are exact to float32 precision near 0 and near pi (small-angle
+series below ``_SMALL``; the matrix -> quaternion step picks the best-conditioned
+of Shepperd's four branches).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+_SMALL = 1e-4  # below this angle (rad) the series forms are exact to float64
+_AXES = {"X": 0, "Y": 1, "Z": 2}
+BLENDER_EULER_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
+
+
+def _as_float(x) -> tuple[np.ndarray, np.dtype]:
+    x = np.asarray(x)
+    out_dtype = x.dtype if np.issubdtype(x.dtype, np.floating) else np.dtype(np.float64)
+    return x.astype(np.float64, copy=False), out_dtype
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """(..., 3) -> (..., 3, 3), the cross-product matrix ``[v]x``."""
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    zero = np.zeros_like(x)
+    return np.stack(
+        [np.stack([zero, -z, y], -1), np.stack([z, zero, -x], -1), np.stack([-y, x, zero], -1)],
+        -2,
+    )
+
+
+def expmap_to_rotmat(expmap) -> np.ndarray:
+    """Exponential map (axis * angle) -> rotation matrix. (..., 3) -> (..., 3, 3)."""
+    r, dtype = _as_float(expmap)
+    theta2 = np.sum(r * r, axis=-1)
+    theta = np.sqrt(theta2)
+    small = theta < _SMALL
+    safe = np.where(small, 1.0, theta)
+    a = np.where(small, 1.0 - theta2 / 6.0 + theta2**2 / 120.0, np.sin(safe) / safe)
+    b = np.where(small, 0.5 - theta2 / 24.0 + theta2**2 / 720.0, (1.0 - np.cos(safe)) / safe**2)
+    k = skew(r)
+    rot = np.eye(3) + a[..., None, None] * k + b[..., None, None] * (k @ k)
+    return rot.astype(dtype, copy=False)
+
+
+def rotmat_to_quat(rotmat) -> np.ndarray:
+    """Rotation matrix -> unit quaternion (w, x, y, z), w >= 0. (..., 3, 3) -> (..., 4)."""
+    m, dtype = _as_float(rotmat)
+    m00, m11, m22 = m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]
+    trace = m00 + m11 + m22
+    # Shepperd: build the quaternion from whichever of w, x, y, z is largest.
+    candidates = np.stack(
+        [
+            np.stack([1 + trace, m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0],
+                      m[..., 1, 0] - m[..., 0, 1]], -1),
+            np.stack([m[..., 2, 1] - m[..., 1, 2], 1 + m00 - m11 - m22,
+                      m[..., 0, 1] + m[..., 1, 0], m[..., 0, 2] + m[..., 2, 0]], -1),
+            np.stack([m[..., 0, 2] - m[..., 2, 0], m[..., 0, 1] + m[..., 1, 0],
+                      1 - m00 + m11 - m22, m[..., 1, 2] + m[..., 2, 1]], -1),
+            np.stack([m[..., 1, 0] - m[..., 0, 1], m[..., 0, 2] + m[..., 2, 0],
+                      m[..., 1, 2] + m[..., 2, 1], 1 - m00 - m11 + m22], -1),
+        ],
+        -2,
+    )  # fmt: skip
+    pivot = np.argmax(np.stack([trace, m00, m11, m22], -1), axis=-1)
+    q = np.take_along_axis(candidates, pivot[..., None, None], axis=-2)[..., 0, :]
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    q = np.where(q[..., :1] < 0, -q, q)
+    return q.astype(dtype, copy=False)
+
+
+def quat_to_rotmat(quat) -> np.ndarray:
+    """Quaternion (w, x, y, z), any norm > 0 -> rotation matrix. (..., 4) -> (..., 3, 3)."""
+    q, dtype = _as_float(quat)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    rot = np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        -2,
+    )
+    return rot.astype(dtype, copy=False)
+
+
+def expmap_to_quat(expmap) -> np.ndarray:
+    """(..., 3) -> (..., 4), w >= 0 for angles up to pi."""
+    r, dtype = _as_float(expmap)
+    theta2 = np.sum(r * r, axis=-1)
+    theta = np.sqrt(theta2)
+    small = theta < _SMALL
+    safe = np.where(small, 1.0, theta)
+    half_sinc = np.where(small, 0.5 - theta2 / 48.0, np.sin(safe / 2) / safe)
+    q = np.concatenate([np.cos(theta / 2)[..., None], half_sinc[..., None] * r], -1)
+    return q.astype(dtype, copy=False)
+
+
+def quat_to_expmap(quat) -> np.ndarray:
+    """(..., 4) -> (..., 3), the rotation angle in [0, pi]."""
+    q, dtype = _as_float(quat)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    q = np.where(q[..., :1] < 0, -q, q)
+    w, v = q[..., 0], q[..., 1:]
+    s = np.linalg.norm(v, axis=-1)
+    small = s < _SMALL
+    safe = np.where(small, 1.0, s)
+    # angle / sin(angle / 2) with angle = 2 atan2(s, w); series in s where w ~ 1.
+    scale = np.where(small, 2.0 / w * (1.0 - s * s / (3.0 * w * w)), 2.0 * np.arctan2(s, w) / safe)
+    return (scale[..., None] * v).astype(dtype, copy=False)
+
+
+def rotmat_to_expmap(rotmat) -> np.ndarray:
+    """(..., 3, 3) -> (..., 3), through the quaternion (exact near pi)."""
+    return quat_to_expmap(rotmat_to_quat(rotmat))
+
+
+def expmap_to_axis_angle(expmap) -> np.ndarray:
+    """(..., 3) -> (..., 4) as Blender's AXIS_ANGLE mode stores it: (angle, x, y, z).
+    A zero rotation gets the axis +Y, Blender's default."""
+    r, dtype = _as_float(expmap)
+    angle = np.linalg.norm(r, axis=-1)
+    axis = np.where(angle[..., None] > 0, r / np.where(angle > 0, angle, 1.0)[..., None], [0, 1, 0])
+    return np.concatenate([angle[..., None], axis], -1).astype(dtype, copy=False)
+
+
+def axis_angle_to_expmap(axis_angle) -> np.ndarray:
+    """(..., 4) (angle, x, y, z) with any axis norm > 0 -> (..., 3)."""
+    aa, dtype = _as_float(axis_angle)
+    axis = aa[..., 1:] / np.linalg.norm(aa[..., 1:], axis=-1, keepdims=True)
+    return (aa[..., :1] * axis).astype(dtype, copy=False)
+
+
+def _elementary(axis: int, angle: np.ndarray) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    one, zero = np.ones_like(angle), np.zeros_like(angle)
+    rows = {
+        0: [[one, zero, zero], [zero, c, -s], [zero, s, c]],
+        1: [[c, zero, s], [zero, one, zero], [-s, zero, c]],
+        2: [[c, -s, zero], [s, c, zero], [zero, zero, one]],
+    }[axis]
+    return np.stack([np.stack(r, -1) for r in rows], -2)
+
+
+def _order_axes(order: str) -> tuple[int, int, int, float]:
+    if order not in BLENDER_EULER_ORDERS:
+        raise ValueError(f"unknown Euler order {order!r}; use one of {BLENDER_EULER_ORDERS}")
+    i, j, k = (_AXES[c] for c in order)
+    parity = 1.0 if (j - i) % 3 == 1 else -1.0  # +1 for the cyclic orders XYZ, YZX, ZXY
+    return i, j, k, parity
+
+
+def euler_to_rotmat(euler, order: str = "XYZ") -> np.ndarray:
+    """Euler angles (x, y, z) applied in ``order`` -> rotation matrix. (..., 3) -> (..., 3, 3)."""
+    e, dtype = _as_float(euler)
+    i, j, k, _ = _order_axes(order)
+    rot = _elementary(k, e[..., k]) @ _elementary(j, e[..., j]) @ _elementary(i, e[..., i])
+    return rot.astype(dtype, copy=False)
+
+
+def rotmat_to_euler(rotmat, order: str = "XYZ") -> np.ndarray:
+    """Rotation matrix -> Euler angles (x, y, z) in ``order``, the middle angle in
+    [-pi/2, pi/2]; at gimbal lock the last applied angle is set to 0."""
+    m, dtype = _as_float(rotmat)
+    i, j, k, s = _order_axes(order)
+    cos_b = np.hypot(m[..., i, i], m[..., j, i])
+    locked = cos_b < 1e-9
+    b = np.arctan2(-s * m[..., k, i], cos_b)
+    a = np.where(locked, np.arctan2(-s * m[..., j, k], m[..., j, j]),
+                 np.arctan2(s * m[..., k, j], m[..., k, k]))  # fmt: skip
+    c = np.where(locked, 0.0, np.arctan2(s * m[..., j, i], m[..., i, i]))
+    out = np.empty(m.shape[:-2] + (3,))
+    out[..., i], out[..., j], out[..., k] = a, b, c
+    return out.astype(dtype, copy=False)
+
+
+def euler_make_continuous(euler, order: str = "XYZ") -> np.ndarray:
+    """Make a sequence of Euler angles free of jumps, frame by frame along axis 0.
+
+    Each frame takes, of its two equivalent triples (a, b, c) and
+    (a + pi, pi - b, c + pi), each shifted by whole turns, the one nearest the
+    previous frame. (T, ..., 3) -> (T, ..., 3), the same rotations.
+    """
+    e, dtype = _as_float(euler)
+    i, j, k, _ = _order_axes(order)
+    out = e.copy()
+    for t in range(1, len(e)):  # sequential by nature: each frame follows the chosen previous
+        prev = out[t - 1]
+        first = e[t]
+        second = first.copy()
+        second[..., i] += np.pi
+        second[..., j] = np.pi - second[..., j]
+        second[..., k] += np.pi
+        first = prev + _wrap(first - prev)
+        second = prev + _wrap(second - prev)
+        pick_second = np.sum((second - prev) ** 2, -1) < np.sum((first - prev) ** 2, -1)
+        out[t] = np.where(pick_second[..., None], second, first)
+    return out.astype(dtype, copy=False)
+
+
+def _wrap(angle: np.ndarray) -> np.ndarray:
+    """Angles -> the same angles in [-pi, pi)."""
+    return (angle + np.pi) % (2 * np.pi) - np.pi
+
+
+def quat_make_continuous(quat) -> np.ndarray:
+    """Flip quaternion signs along axis 0 so neighbours share a hemisphere. (T, ..., 4)."""
+    q = np.asarray(quat)
+    dots = np.sum(q[1:] * q[:-1], axis=-1)
+    flips = np.concatenate([np.ones_like(dots[:1]), np.where(dots < 0, -1.0, 1.0)])
+    return q * np.cumprod(flips, axis=0)[..., None]
+
+
+def quat_multiply(a, b) -> np.ndarray:
+    """Hamilton product a * b (apply b, then a). (..., 4), (..., 4) -> (..., 4)."""
+    aw, ax, ay, az = np.moveaxis(np.asarray(a), -1, 0)
+    bw, bx, by, bz = np.moveaxis(np.asarray(b), -1, 0)
+    return np.stack(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ],
+        -1,
+    )
+
+
+def quat_slerp(q0, q1, t) -> np.ndarray:
+    """Spherical interpolation on the shorter arc. (..., 4), (..., 4), (...) -> (..., 4)."""
+    q0, dtype = _as_float(q0)
+    q1, _ = _as_float(q1)
+    t = np.asarray(t, dtype=np.float64)[..., None]
+    dot = np.sum(q0 * q1, -1, keepdims=True)
+    q1 = np.where(dot < 0, -q1, q1)
+    dot = np.abs(dot)
+    omega = np.arccos(np.clip(dot, -1.0, 1.0))
+    near = omega < 1e-6
+    sin_omega = np.where(near, 1.0, np.sin(omega))
+    w0 = np.where(near, 1.0 - t, np.sin((1.0 - t) * omega) / sin_omega)
+    w1 = np.where(near, t, np.sin(t * omega) / sin_omega)
+    q = w0 * q0 + w1 * q1
+    return (q / np.linalg.norm(q, axis=-1, keepdims=True)).astype(dtype, copy=False)
+
+
+def geodesic_angle(rot_a, rot_b) -> np.ndarray:
+    """Angle (rad) of the rotation between two rotation matrices. (..., 3, 3) x2 -> (...)."""
+    a, _ = _as_float(rot_a)
+    b, _ = _as_float(rot_b)
+    relative = np.swapaxes(a, -1, -2) @ b
+    return np.linalg.norm(rotmat_to_expmap(relative), axis=-1)
+
+
+def rotmat_to_euler_martinez(rotmat) -> np.ndarray:
+    """Martinez et al.'s ``rotmat2euler``, batched: the Euler-angle metric's conversion.
+    (..., 3, 3) -> (..., 3)."""
+    m, dtype = _as_float(rotmat)
+    r02 = m[..., 0, 2]
+    plus, minus = r02 == 1, r02 == -1
+    generic = ~(plus | minus)
+    e2 = np.where(minus, np.pi / 2, np.where(plus, -np.pi / 2, -np.arcsin(np.clip(r02, -1, 1))))
+    cos_e2 = np.where(generic, np.cos(e2), 1.0)
+    delta = np.arctan2(m[..., 0, 1], m[..., 0, 2])
+    e1 = np.where(generic, np.arctan2(m[..., 1, 2] / cos_e2, m[..., 2, 2] / cos_e2), delta)
+    e3 = np.where(generic, np.arctan2(m[..., 0, 1] / cos_e2, m[..., 0, 0] / cos_e2), 0.0)
+    return np.stack([e1, e2, e3], -1).astype(dtype, copy=False)
+
+
+# ---- torch (training losses and the 3D data) ----------------------------------
+def expmap_to_rotmat_torch(expmap):
+    """torch version of :func:`expmap_to_rotmat`, differentiable at 0. (..., 3) -> (..., 3, 3)."""
+    import torch
+
+    theta2 = (expmap * expmap).sum(-1)
+    small = theta2 < _SMALL**2
+    theta = torch.sqrt(torch.where(small, torch.ones_like(theta2), theta2))
+    a = torch.where(small, 1.0 - theta2 / 6.0, torch.sin(theta) / theta)
+    b = torch.where(small, 0.5 - theta2 / 24.0, (1.0 - torch.cos(theta)) / theta**2)
+    x, y, z = expmap.unbind(-1)
+    zero = torch.zeros_like(x)
+    k = torch.stack(
+        [torch.stack([zero, -z, y], -1), torch.stack([z, zero, -x], -1),
+         torch.stack([-y, x, zero], -1)],
+        -2,
+    )  # fmt: skip
+    eye = torch.eye(3, dtype=expmap.dtype, device=expmap.device)
+    return eye + a[..., None, None] * k + b[..., None, None] * (k @ k)
