@@ -182,7 +182,9 @@ class NormalizationStats:
         return out
 
 
-def normalization_stats(sequences: Sequence[np.ndarray], threshold: float = 1e-4) -> NormalizationStats:
+def normalization_stats(
+    sequences: Sequence[np.ndarray], threshold: float = 1e-4
+) -> NormalizationStats:
     """Martinez et al.'s statistics over all training frames. [(T, W)] -> stats."""
     frames = np.concatenate(list(sequences), axis=0)
     mean, std = frames.mean(0), frames.std(0)
@@ -196,7 +198,9 @@ def training_stats(dataset: str, data_root: Path) -> tuple[NormalizationStats, l
     """Statistics of the standard training split: H3.6M at the files' full 50 Hz as
     Martinez et al. compute them, CMU at 25 Hz as LearnTrajDep does. Returns the
     missing training files too."""
-    loaded, missing = load_takes(expected_takes(dataset, "train"), data_root, full_rate=dataset == "h36m")
+    loaded, missing = load_takes(
+        expected_takes(dataset, "train"), data_root, full_rate=dataset == "h36m"
+    )
     if not loaded:
         raise MissingDataError(f"no {dataset} training file under {data_root}")
     return normalization_stats(list(loaded.values())), missing
@@ -220,7 +224,9 @@ class WindowSampler:
     (``state``/``load_state``).
     """
 
-    def __init__(self, sequences: Sequence[np.ndarray], window: int, stride: int = 1, seed: int = 0):
+    def __init__(
+        self, sequences: Sequence[np.ndarray], window: int, stride: int = 1, seed: int = 0
+    ):
         self.sequences = [np.asarray(s, dtype=np.float32) for s in sequences]
         self.window = window
         self.starts = window_starts([len(s) for s in self.sequences], window, stride)
@@ -234,9 +240,7 @@ class WindowSampler:
     def gather(self, picks: np.ndarray) -> np.ndarray:
         """Windows by index into :attr:`starts`. (B,) -> (B, window, W)."""
         offsets = np.arange(self.window)
-        return np.stack(
-            [self.sequences[s][t + offsets] for s, t in self.starts[picks]]
-        )
+        return np.stack([self.sequences[s][t + offsets] for s, t in self.starts[picks]])
 
     def sample(self, batch_size: int) -> np.ndarray:
         return self.gather(self.rng.integers(0, len(self.starts), batch_size))
@@ -255,4 +259,3 @@ def split_for_validation(
     validation window overlaps a training window. (T, W) -> (T1, W), (T2, W)."""
     cut = int(round(len(sequence) * (1.0 - fraction)))
     return sequence[:cut], sequence[cut:]
-

@@ -65,11 +65,15 @@ def forward_kinematics_with_rotations(
     for j in range(1, skeleton.num_joints):  # over joints, parents first; frames are batched
         p = skeleton.parents[j]
         rotations[..., j, :, :] = rotations[..., p, :, :] @ local[..., j, :, :]
-        positions[..., j, :] = positions[..., p, :] + rotations[..., p, :, :] @ skeleton.offsets_mm[j]
+        positions[..., j, :] = (
+            positions[..., p, :] + rotations[..., p, :, :] @ skeleton.offsets_mm[j]
+        )
     return positions, rotations
 
 
-def forward_kinematics(frames: np.ndarray, skeleton: Skeleton, zero_root: bool = False) -> np.ndarray:
+def forward_kinematics(
+    frames: np.ndarray, skeleton: Skeleton, zero_root: bool = False
+) -> np.ndarray:
     """Data-set rows -> joint positions in mm. (..., 3 + 3J) -> (..., J, 3)."""
     return forward_kinematics_with_rotations(frames, skeleton, zero_root)[0]
 

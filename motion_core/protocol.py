@@ -99,6 +99,7 @@ def standard_windows(
 
 def euler_error(predicted: np.ndarray, truth: np.ndarray) -> np.ndarray:
     """Martinez et al.'s Euler-angle error. (N, T, W) x2 -> (T,), mean over windows."""
+
     def to_euler(frames: np.ndarray) -> np.ndarray:
         expmaps = frames[..., 3:].reshape(frames.shape[:-1] + (-1, 3))
         euler = rotmat_to_euler_martinez(expmap_to_rotmat(expmaps))
@@ -167,7 +168,9 @@ def evaluate(
         try:
             action_windows = standard_windows(dataset, action, data_root, windows)
         except datasets.MissingDataError as error:
-            result["not_evaluated"][action] = f"{error} (no {_test_set(dataset)} trial to draw from)"
+            result["not_evaluated"][action] = (
+                f"{error} (no {_test_set(dataset)} trial to draw from)"
+            )
             continue
         prediction = predict(action_windows.observed, PREDICTED)
         errors = METRICS[metric](prediction, action_windows.future, skeleton)
@@ -199,7 +202,9 @@ def markdown_table(result: dict, decimals: int | None = None) -> str:
     if result["average"]:
         rows.append(("**average**", result["average"]))
     for action, values in rows:
-        lines.append(f"| {action} | " + " | ".join(f"{values[h]:.{decimals}f}" for h in horizons) + " |")
+        lines.append(
+            f"| {action} | " + " | ".join(f"{values[h]:.{decimals}f}" for h in horizons) + " |"
+        )
     for action, reason in result["not_evaluated"].items():
         lines.append(f"\nnot evaluated: {action}: {reason}")
     return "\n".join(lines)

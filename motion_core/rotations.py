@@ -301,3 +301,22 @@ def expmap_to_rotmat_torch(expmap):
     )  # fmt: skip
     eye = torch.eye(3, dtype=expmap.dtype, device=expmap.device)
     return eye + a[..., None, None] * k + b[..., None, None] * (k @ k)
+
+
+def rotation_between(a, b) -> np.ndarray:
+    """Shortest-arc rotation taking direction ``a`` to direction ``b``, as an
+    exponential map. (..., 3), (..., 3) -> (..., 3); opposite directions turn by
+    pi about an axis perpendicular to ``a``."""
+    a, dtype = _as_float(a)
+    b, _ = _as_float(b)
+    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
+    b = b / np.linalg.norm(b, axis=-1, keepdims=True)
+    cross = np.cross(a, b)
+    sin = np.linalg.norm(cross, axis=-1)
+    angle = np.arctan2(sin, np.sum(a * b, -1))
+    # Where a and b are (anti)parallel, any axis perpendicular to a will do.
+    helper = np.where(np.abs(a[..., :1]) < 0.9, [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+    fallback = np.cross(a, helper)
+    axis = np.where(sin[..., None] > 1e-12, cross, fallback)
+    axis = axis / np.linalg.norm(axis, axis=-1, keepdims=True)
+    return (axis * angle[..., None]).astype(dtype, copy=False)

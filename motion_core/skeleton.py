@@ -159,7 +159,8 @@ class Skeleton:
         for part in BODY_PARTS:
             joints = [j for j in sorted(active_parent) if self.part_of_joint[j] == part]
             active_children = {
-                j: [c for c in joints if active_parent[c] == j] for j in [active_parent[k] for k in joints]
+                j: [c for c in joints if active_parent[c] == j]
+                for j in [active_parent[k] for k in joints]
             }
             branch = next((j for j in joints if len(active_children.get(j, [])) >= 2), None)
             below = [k for k in joints if branch in self._ancestors(k)] if branch else []
@@ -189,12 +190,16 @@ class Skeleton:
 
 def _side_of(joint_name: str) -> str:
     lowered = joint_name.lower()
-    if lowered.startswith("left") or lowered.startswith("l_") or (
-        joint_name[0] == "L" and joint_name[1:2].isupper()
+    if (
+        lowered.startswith("left")
+        or lowered.startswith("l_")
+        or (joint_name[0] == "L" and joint_name[1:2].isupper())
     ):
         return "left"
-    if lowered.startswith("right") or lowered.startswith("r_") or (
-        joint_name[0] == "R" and joint_name[1:2].isupper()
+    if (
+        lowered.startswith("right")
+        or lowered.startswith("r_")
+        or (joint_name[0] == "R" and joint_name[1:2].isupper())
     ):
         return "right"
     raise ValueError(f"cannot tell the side of limb joint {joint_name!r}")

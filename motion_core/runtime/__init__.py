@@ -25,7 +25,9 @@ class Predictor:
     def predict(self, observed: np.ndarray, horizon: int) -> np.ndarray:
         observed = np.asarray(observed)
         if observed.ndim < 2:
-            raise ValueError(f"{self.name}: observed frames must be (..., T, W), got {observed.shape}")
+            raise ValueError(
+                f"{self.name}: observed frames must be (..., T, W), got {observed.shape}"
+            )
         if observed.shape[-2] < self.min_history:
             raise ValueError(
                 f"{self.name} needs {self.min_history} observed frames at 25 Hz, "

@@ -1,0 +1,26 @@
+import numpy as np
+
+from motion_core import demo
+from motion_core.kinematics import forward_kinematics
+from motion_core.sample_takes import walk_cycle
+from motion_core.skeleton import CMU, H36M
+
+
+def test_walk_cycle_is_an_upright_forward_walk():
+    for skeleton in (H36M, CMU):
+        frames = walk_cycle(skeleton, seconds=3.0)
+        assert frames.shape == (75, skeleton.frame_width)
+        p = forward_kinematics(frames, skeleton)
+        hips, head = p[:, 0], p[:, skeleton.index("Head")]
+        assert np.all(head[:, 1] > hips[:, 1] + 400)
+        hands = p[:, [skeleton.index("LeftHand"), skeleton.index("RightHand")], 1]
+        assert np.all(hands < hips[:, None, 1] + 100)  # the arms hang, unlike the zero pose
+        assert np.all(np.diff(hips[:, 2]) > 0)  # walking towards +Z
+        feet = p[:, [skeleton.index("LeftFoot"), skeleton.index("RightFoot")], 2] - hips[:, None, 2]
+        assert np.corrcoef(feet[:, 0], feet[:, 1])[0, 1] < -0.5  # the feet alternate
+
+
+def test_demo_prints_a_table_for_every_model(capsys):
+    assert demo.main(["--model", "zero-velocity", "constant-velocity"]) == 0
+    out = capsys.readouterr().out
+    assert "| zero-velocity |" in out and "| constant-velocity |" in out and "1000 ms" in out
