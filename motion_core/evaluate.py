@@ -32,8 +32,17 @@ def main(argv: list[str] | None = None) -> int:
     try:
         data_root = datasets.resolve_data_root(args.data)
         predictor = runtime.load(args.model)
-    except (datasets.MissingDataError, KeyError, ValueError) as error:
+    except (
+        datasets.MissingDataError,
+        KeyError,
+        ValueError,
+    ) as error:  # WeightsError is a ValueError
         print(f"error: {error}", file=sys.stderr)
+        return 2
+    if predictor.output == "positions" and args.metric != "mpjpe":
+        print(
+            f"error: {predictor.name} predicts joint positions; use --metric mpjpe", file=sys.stderr
+        )
         return 2
     if args.dataset not in predictor.skeletons:
         print(

@@ -151,7 +151,8 @@ def evaluate(
 ) -> dict:  # fmt: skip
     """Run a predictor over the protocol; the result in the shape the CLI writes.
 
-    ``predict(observed (N, 50, W), horizon) -> (N, horizon, W)``.
+    ``predict(observed (N, 50, W), horizon) -> (N, horizon, W)`` data-set rows, or
+    (N, horizon, J, 3) joint positions (mm, root zeroed) for a 3D model.
     """
     if metric not in METRICS:
         raise ValueError(f"unknown metric {metric!r}; use one of {sorted(METRICS)}")
@@ -173,7 +174,13 @@ def evaluate(
             )
             continue
         prediction = predict(action_windows.observed, PREDICTED)
-        errors = METRICS[metric](prediction, action_windows.future, skeleton)
+        if prediction.ndim == 4:  # a 3D model's joint positions (N, T, J, 3)
+            if metric != "mpjpe":
+                raise ValueError("a 3D model predicts joint positions: score it with mpjpe")
+            truth = forward_kinematics(action_windows.future, skeleton, zero_root=True)
+            errors = mpjpe_positions(prediction, truth)
+        else:
+            errors = METRICS[metric](prediction, action_windows.future, skeleton)
         result["actions"][action] = {ms: float(errors[f]) for ms, f in columns.items()}
     if result["actions"]:
         result["average"] = {

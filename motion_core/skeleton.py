@@ -179,6 +179,11 @@ class Skeleton:
             columns.extend(c for c in self.used_dims if lo <= c < 6 + 3 * j)
         return np.array(columns)
 
+    def link_used_positions(self) -> list[np.ndarray]:
+        """Per H1 node, where its columns sit within :attr:`used_dims` (the
+        models' normalised input vector)."""
+        return [np.searchsorted(self.used_dims, self.link_dims(link)) for link in self.links]
+
     @cached_property
     def part_links(self) -> dict[str, tuple[int, ...]]:
         """H2: body part -> indices into :attr:`links`."""

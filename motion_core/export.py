@@ -1,0 +1,89 @@
+"""Export a trained model to the runtime's weights file (npz, no pickle).
+
+    python -m motion_core.export CHECKPOINT OUT [--name NAME]
+
+``CHECKPOINT`` is a checkpoint written by ``python -m motion_core.train``;
+``OUT`` a ``.npz`` path. :func:`torch_model_from_weights` goes the other way,
+so tests can run the torch model the file describes beside the numpy runtime.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from motion_core.models import build_model, input_frames, output_frames, space
+from motion_core.runtime.weights import Weights, save_weights
+
+RUNTIME_KIND = {"cha": "cha", "dgcn": "dgcn", "dgcn3d": "dgcn"}
+
+
+def export_model(
+    cfg: dict, state_dict: dict, stats, path: str | Path, name: str, extra: dict | None = None
+) -> Path:
+    """A model configuration (``motion_core.models.config``), its state dict and the
+    normalisation statistics -> a weights file at ``path``."""
+    params = {
+        key: value.detach().cpu().numpy()
+        for key, value in state_dict.items()
+        if not key.endswith("num_batches_tracked") and value.is_floating_point()
+    }
+    return save_weights(
+        path, name=name, model=RUNTIME_KIND[cfg["kind"]], config=cfg["model"],
+        skeleton=cfg["dataset"], input_frames=input_frames(cfg), output_frames=output_frames(cfg),
+        mean=stats.mean, std=stats.std, used_dims=stats.used_dims, params=params,
+        extra={"kind": cfg["kind"], "space": space(cfg["kind"]), "preset": cfg["preset"],
+               "train": cfg["train"], **(extra or {})},
+    )  # fmt: skip
+
+
+def config_from_weights(weights: Weights) -> dict:
+    extra = weights.meta["extra"]
+    return {
+        "kind": extra["kind"], "dataset": weights.skeleton, "preset": extra["preset"],
+        "model": weights.config, "train": extra["train"],
+    }  # fmt: skip
+
+
+def torch_model_from_weights(weights: Weights):
+    """The torch model a weights file describes, in eval mode."""
+    import torch
+
+    model = build_model(config_from_weights(weights))
+    state = model.state_dict()
+    for key, value in weights.params.items():
+        state[key] = torch.as_tensor(value)
+    model.load_state_dict(state)
+    return model.eval()
+
+
+def main(argv: list[str] | None = None) -> int:
+    import torch
+
+    from motion_core.datasets import NormalizationStats
+
+    parser = argparse.ArgumentParser(
+        prog="python -m motion_core.export", description=__doc__.split("\n")[0]
+    )
+    parser.add_argument("checkpoint")
+    parser.add_argument("out")
+    parser.add_argument("--name", help="the model's name (default: OUT's file name)")
+    args = parser.parse_args(argv)
+    checkpoint = torch.load(args.checkpoint, map_location="cpu", weights_only=False)
+    stats = NormalizationStats(
+        *(np.asarray(checkpoint["stats"][k]) for k in ("mean", "std", "used_dims"))
+    )
+    out = Path(args.out)
+    path = export_model(
+        checkpoint["config"], checkpoint["model"], stats, out, args.name or out.stem,
+        extra={"steps": int(checkpoint.get("step", 0))},
+    )  # fmt: skip
+    print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

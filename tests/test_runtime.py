@@ -1,0 +1,186 @@
+"""The numpy runtime against the torch models, the weights format, and isolation from torch."""
+
+import functools
+import subprocess
+import sys
+import textwrap
+import zipfile
+
+import numpy as np
+import pytest
+
+from motion_core import runtime
+from motion_core.runtime.weights import WeightsError, load_weights, save_weights
+
+torch = pytest.importorskip("torch")
+
+from motion_core.export import export_model, torch_model_from_weights  # noqa: E402
+from motion_core.models import TorchPredictor, build_model, config  # noqa: E402
+from motion_core.protocol import standard_windows  # noqa: E402
+
+SMALL = {
+    "cha": {"filters": [8, 16, 24], "feature": 32, "decoder_hidden": 32},
+    "dgcn": {"blocks": 3, "width": 32, "growth": 16},
+    "dgcn3d": {"blocks": 2, "width": 32, "growth": 16},
+}
+
+
+@functools.cache
+def cached_stats(dataset, data_root):
+    from motion_core.datasets import training_stats
+
+    return training_stats(dataset, data_root)[0]
+
+
+def random_weights(tmp_path, kind, dataset, data_root, preset="cpu", **overrides):
+    """A randomly initialised model with the data set's real statistics, exported."""
+    cfg = config(kind, dataset, preset)
+    cfg["model"].update(SMALL[kind] | overrides)
+    torch.manual_seed(0)
+    model = build_model(cfg)
+    for module in model.modules():  # non-trivial BatchNorm statistics, so folding is tested
+        if isinstance(module, torch.nn.BatchNorm1d):
+            module.running_mean.uniform_(-0.5, 0.5)
+            module.running_var.uniform_(0.5, 2.0)
+            module.weight.data.uniform_(0.5, 1.5)
+            module.bias.data.uniform_(-0.2, 0.2)
+    stats = cached_stats(dataset, data_root)
+    path = export_model(
+        cfg, model.state_dict(), stats, tmp_path / f"{kind}-{dataset}.npz", f"{kind}-{dataset}"
+    )
+    return path, cfg, model.eval(), stats
+
+
+@pytest.mark.parametrize(
+    ("kind", "dataset"), [("cha", "h36m"), ("cha", "cmu"), ("dgcn", "h36m"), ("dgcn", "cmu")]
+)
+def test_runtime_matches_torch_on_real_windows(tmp_path, data_root, kind, dataset):
+    path, cfg, model, stats = random_weights(tmp_path, kind, dataset, data_root)
+    action = "walking"
+    observed = standard_windows(dataset, action, data_root).observed
+    reference = TorchPredictor(model, cfg, stats)
+    predictor = runtime.load(path)
+    got, want = predictor.predict(observed, 25), reference.predict(observed, 25)
+    assert got.shape == want.shape == (8, 25, observed.shape[-1])
+    # Compare in the model's own space (normalised for CHA, radians for DGCN).
+    scale = stats.std if kind == "cha" else np.ones_like(stats.std)
+    assert np.abs((got - want) / scale).max() < 1e-5
+
+
+def test_3d_runtime_matches_torch(tmp_path, data_root):
+    path, cfg, model, stats = random_weights(tmp_path, "dgcn3d", "h36m", data_root)
+    observed = standard_windows("h36m", "eating", data_root).observed
+    got = runtime.load(path).predict(observed, 25)
+    want = TorchPredictor(model, cfg, stats).predict_positions(observed, 25)
+    assert got.shape == want.shape == (8, 25, 32, 3)
+    assert np.abs(got - want).max() < 1e-5 * max(1.0, np.abs(want).max())
+
+
+def test_weights_round_trip_to_torch(tmp_path, data_root):
+    path, cfg, model, _ = random_weights(tmp_path, "dgcn", "cmu", data_root)
+    rebuilt = torch_model_from_weights(load_weights(path))
+    for key, value in model.state_dict().items():
+        assert torch.equal(rebuilt.state_dict()[key], value), key
+
+
+def test_long_horizons_chain_windows(tmp_path, data_root):
+    path, *_ = random_weights(tmp_path, "dgcn", "h36m", data_root)
+    predictor = runtime.load(path)
+    observed = standard_windows("h36m", "walking", data_root).observed[:2]
+    long = predictor.predict(observed, 60)
+    assert long.shape == (2, 60, 99) and np.all(np.isfinite(long))
+    np.testing.assert_allclose(long[:, :25], predictor.predict(observed, 25), atol=1e-6)
+
+
+def test_runtime_needs_only_numpy(tmp_path, data_root):
+    path, *_ = random_weights(tmp_path, "cha", "h36m", data_root)
+    script = textwrap.dedent(f"""
+        import builtins, sys
+        real_import = builtins.__import__
+        def guarded(name, *args, **kwargs):
+            if name.split(".")[0] in ("torch", "scipy"):
+                raise ImportError("torch is not available in Blender's Python")
+            return real_import(name, *args, **kwargs)
+        builtins.__import__ = guarded
+        import numpy as np
+        from motion_core import runtime
+        predictor = runtime.load({str(path)!r})
+        out = predictor.predict(np.zeros((50, 99)), 25)
+        assert out.shape == (25, 99), out.shape
+        assert "torch" not in sys.modules
+        print("isolated ok")
+    """)
+    result = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=120
+    )
+    assert result.returncode == 0, result.stderr
+    assert "isolated ok" in result.stdout
+
+
+def _valid_file(tmp_path):
+    return save_weights(
+        tmp_path / "tiny.npz", name="tiny", model="dgcn", config={"nodes": 2}, skeleton="h36m",
+        input_frames=10, output_frames=10, mean=np.zeros(99), std=np.ones(99),
+        used_dims=np.arange(54), params={"w": np.arange(12, dtype=np.float32).reshape(3, 4)},
+    )  # fmt: skip
+
+
+def test_bad_weights_are_refused_with_the_file_and_the_problem(tmp_path):
+    good = _valid_file(tmp_path)
+    load_weights(good)
+    blob = good.read_bytes()
+    rng = np.random.default_rng(11)
+    for trial in range(40):  # random truncations and byte flips
+        damaged = tmp_path / f"damaged{trial}.npz"
+        data = bytearray(blob)
+        if trial % 2:
+            data = data[: rng.integers(0, len(data) - 1)]
+        else:
+            for at in rng.integers(0, len(data), 3):
+                data[at] ^= 0xFF
+        damaged.write_bytes(bytes(data))
+        try:
+            load_weights(damaged)
+        except WeightsError as error:
+            assert str(damaged) in str(error)
+        else:  # a flip in unused zip padding can leave every entry intact
+            assert bytes(data) != blob and trial % 2 == 0
+
+    def rewrite(name, **meta_changes):
+        import json
+
+        with np.load(good, allow_pickle=False) as archive:
+            arrays = {k: archive[k] for k in archive.files}
+        meta = json.loads(str(arrays["meta"]))
+        meta.update(meta_changes)
+        arrays["meta"] = np.array(json.dumps(meta))
+        path = tmp_path / name
+        with open(path, "wb") as handle:
+            np.savez(handle, **arrays)
+        return path
+
+    cases = {
+        rewrite("version.npz", format_version=99): "format version 99",
+        rewrite("skeleton.npz", skeleton="smpl"): "unknown skeleton 'smpl'",
+        rewrite("wrongwidth.npz", skeleton="cmu", checksum=None): "checksum mismatch",
+        rewrite("checksum.npz", checksum="0" * 64): "checksum mismatch",
+        rewrite("kind.npz", model="transformer"): "unknown model kind",
+    }
+    for path, message in cases.items():
+        with pytest.raises(WeightsError, match=message) as info:
+            load_weights(path)
+        assert str(path) in str(info.value)
+    with zipfile.ZipFile(good) as archive:
+        names = archive.namelist()
+    assert "meta.npy" in names
+
+
+def test_wrong_skeleton_input_is_refused(tmp_path, data_root):
+    path, *_ = random_weights(tmp_path, "dgcn", "h36m", data_root)
+    with pytest.raises(ValueError, match="h36m skeleton"):
+        runtime.load(path).predict(np.zeros((10, 117)), 5)
+
+
+def test_unknown_names_list_what_is_available():
+    with pytest.raises(KeyError, match="zero-velocity"):
+        runtime.load("no-such-model")
