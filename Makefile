@@ -1,20 +1,29 @@
-# The two commands the README gives. Each sets up .venv on a fresh machine first.
+# The two commands the README gives. Each sets up its environments on a fresh machine first.
 PYTHON ?= python3.11
 VENV := .venv
+VENV42 := .venv-bpy42
 PY := $(VENV)/bin/python
-STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint
+.PHONY: demo test
 
-$(STAMP): pyproject.toml
+# Blender 5.0 (bpy 5.0.1), torch, the tools: everything but the 4.2 check.
+$(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[dev]'
-	touch $(STAMP)
+	touch $@
 
-demo: $(STAMP)
+# Blender 4.2 LTS (bpy 4.2.x): the add-on's tests run here too.
+$(VENV42)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV42)
+	$(VENV42)/bin/python -m pip install --quiet --upgrade pip
+	$(VENV42)/bin/python -m pip install --quiet -e '.[bpy42]'
+	touch $@
+
+demo: $(VENV)/.installed
 	$(PY) -m motion_core.demo
 
-test: $(STAMP)
-	$(VENV)/bin/ruff check motion_core blender_addon sample_rigs tests benchmarks build_addon.py
+test: $(VENV)/.installed $(VENV42)/.installed
+	$(VENV)/bin/ruff check .
 	$(PY) -m pytest -q
+	$(VENV42)/bin/python -m pytest -q -m bpy

@@ -46,7 +46,9 @@ def forward_kinematics_with_rotations(
     """Data-set rows -> joint positions (mm) and global rotations.
 
     (..., 3 + 3J) -> (..., J, 3), (..., J, 3, 3). With ``zero_root`` the root's
-    position and rotation are ignored, as the protocols do.
+    position and rotation are ignored, as the protocols do; without it they are
+    taken as an absolute pose, which H3.6M rows are not (they code the root as
+    per-frame deltas: decode it with :mod:`motion_core.root_motion`).
     """
     frames = np.asarray(frames, dtype=np.float64)
     if frames.shape[-1] != skeleton.frame_width:

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from motion_core.datasets import MODEL_FPS
+from motion_core.datasets import MODEL_FPS, SOURCE_FPS
+from motion_core.root_motion import trajectory_to_rows
 from motion_core.rotations import expmap_to_rotmat, rotation_between, rotmat_to_expmap
 from motion_core.skeleton import Skeleton
 
@@ -48,20 +49,24 @@ def walk_cycle(
     skeleton: Skeleton, seconds: float = 6.0, fps: float = MODEL_FPS,
     stride_hz: float = 0.9, speed_mm_s: float = 1200.0,
 ) -> np.ndarray:  # fmt: skip
-    """A walk in data-set rows. -> (round(seconds * fps), skeleton.frame_width)."""
+    """A walk in data-set rows (the root in the data set's own coding, see
+    :mod:`motion_core.root_motion`; the hips start 918 mm above the origin,
+    facing +Z).
+    -> (round(seconds * fps), skeleton.frame_width)."""
     t = np.arange(int(round(seconds * fps))) / fps
+    fps_ratio = max(1, int(round(SOURCE_FPS / fps)))  # source frames per row, as the data's
     phase = 2 * np.pi * stride_hz * t
     frames = np.zeros((len(t), skeleton.frame_width))
-    frames[:, 1] = 900.0 + 18.0 * np.cos(2 * phase)  # hip height with a bob at twice the stride
-    frames[:, 2] = speed_mm_s * t  # forward is +Z
-    frames[:, 0] = 25.0 * np.sin(phase)  # side sway
-    frames[:, 3:6] = np.outer(0.08 * np.sin(phase), [0.0, 1.0, 0.0])  # pelvis yaw
-
+    root_positions = np.stack(
+        [25.0 * np.sin(phase), 900.0 + 18.0 * np.cos(2 * phase), speed_mm_s * t], -1
+    )  # side sway, a bob at twice the stride, forward along +Z
+    root_rotations = expmap_to_rotmat(np.outer(0.08 * np.sin(phase), [0.0, 1.0, 0.0]))  # yaw
+    frames[:, :6] = trajectory_to_rows(root_positions, root_rotations, skeleton, fps_ratio)
     wanted = _walk_directions(phase)
     global_rot = np.empty((len(t), skeleton.num_joints, 3, 3))
     for j in range(skeleton.num_joints):  # parents first; frames are batched
         parent_rot = np.eye(3) if j == 0 else global_rot[:, skeleton.parents[j]]
-        local = expmap_to_rotmat(frames[:, 3:6]).swapaxes(-1, -2) if j == 0 else np.eye(3)
+        local = root_rotations if j == 0 else np.eye(3)
         name = skeleton.joint_names[j]
         if name in wanted:
             child, direction = wanted[name]

@@ -12,3 +12,11 @@ def data_root():
             "../shared/data (or $MOTION_DATA) is absent: this test needs the real H3.6M/CMU files"
         )
     return root
+
+
+def pytest_collection_modifyitems(items):
+    """Tests in ``*_bpy.py`` modules drive the real bpy module: mark them, so the
+    Blender 4.2 environment can run exactly those (``pytest -m bpy``)."""
+    for item in items:
+        if item.path.stem.endswith("_bpy"):
+            item.add_marker(pytest.mark.bpy)

@@ -2,6 +2,7 @@ import numpy as np
 
 from motion_core import demo
 from motion_core.kinematics import forward_kinematics
+from motion_core.root_motion import rows_to_trajectory
 from motion_core.sample_takes import walk_cycle
 from motion_core.skeleton import CMU, H36M
 
@@ -10,7 +11,9 @@ def test_walk_cycle_is_an_upright_forward_walk():
     for skeleton in (H36M, CMU):
         frames = walk_cycle(skeleton, seconds=3.0)
         assert frames.shape == (75, skeleton.frame_width)
-        p = forward_kinematics(frames, skeleton)
+        positions, rotations = rows_to_trajectory(frames, skeleton)
+        body = forward_kinematics(frames, skeleton, zero_root=True)
+        p = np.einsum("tij,tkj->tki", rotations, body) + positions[:, None]
         hips, head = p[:, 0], p[:, skeleton.index("Head")]
         assert np.all(head[:, 1] > hips[:, 1] + 400)
         hands = p[:, [skeleton.index("LeftHand"), skeleton.index("RightHand")], 1]
