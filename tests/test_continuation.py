@@ -3,7 +3,12 @@ import pytest
 
 from motion_core import runtime
 from motion_core.continuation import (
-    blend_seam, continue_motion, continue_root, error_per_frame, heading, yaw_matrix,
+    blend_seam,
+    continue_motion,
+    continue_root,
+    error_per_frame,
+    heading,
+    yaw_matrix,
 )  # fmt: skip
 from motion_core.protocol import mpjpe
 from motion_core.root_motion import rows_to_trajectory, trajectory_to_rows
