@@ -223,7 +223,7 @@ def quat_make_continuous(quat) -> np.ndarray:
     """Flip quaternion signs along axis 0 so neighbours share a hemisphere. (T, ..., 4)."""
     q = np.asarray(quat)
     dots = np.sum(q[1:] * q[:-1], axis=-1)
-    flips = np.concatenate([np.ones_like(dots[:1]), np.where(dots < 0, -1.0, 1.0)])
+    flips = np.concatenate([np.ones_like(q[:1, ..., 0]), np.where(dots < 0, -1.0, 1.0)])
     return q * np.cumprod(flips, axis=0)[..., None]
 
 
