@@ -15,9 +15,9 @@ from sample_rigs.poses import rest_frame
 RNG = np.random.default_rng(11)
 
 
-def transform(rotation=np.eye(3), location=(0, 0, 0), scale=1.0):
+def transform(rotation=None, location=(0, 0, 0), scale=1.0):
     m = np.eye(4)
-    m[:3, :3] = scale * rotation
+    m[:3, :3] = scale * (np.eye(3) if rotation is None else rotation)
     m[:3, 3] = location
     return m
 
@@ -165,7 +165,8 @@ def test_unmapped_joints_are_filled_and_their_children_keep_their_globals():
     fill[unmapped] = [0.1, -0.2, 0.05]
     binding = rig.bind(joint_bones, fill)
     read = retarget.canonical_from_world_pose(binding, rig.pose_world(motion))
-    np.testing.assert_allclose(read.expmaps[:, unmapped], np.broadcast_to(fill[unmapped], (20, 4, 3)))
+    filled = np.broadcast_to(fill[unmapped], (20, 4, 3))
+    np.testing.assert_allclose(read.expmaps[:, unmapped], filled)
     true_globals = forward_kinematics_with_rotations(motion.frames, CMU)[1]
     read_globals = forward_kinematics_with_rotations(read.frames, CMU)[1]
     mapped = joint_bones >= 0
