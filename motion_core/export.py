@@ -13,8 +13,6 @@ import argparse
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from motion_core.models import build_model, input_frames, output_frames, space
 from motion_core.runtime.weights import Weights, save_weights
 
@@ -61,25 +59,26 @@ def torch_model_from_weights(weights: Weights):
 
 
 def main(argv: list[str] | None = None) -> int:
-    import torch
-
-    from motion_core.datasets import NormalizationStats
+    from motion_core.train import load_checkpoint, stats_from_tensors
 
     parser = argparse.ArgumentParser(
         prog="python -m motion_core.export", description=__doc__.split("\n")[0]
     )
-    parser.add_argument("checkpoint")
-    parser.add_argument("out")
+    parser.add_argument("checkpoint", help="a run's best.pt or last.pt")
+    parser.add_argument("out", help="the .npz to write")
     parser.add_argument("--name", help="the model's name (default: OUT's file name)")
     args = parser.parse_args(argv)
-    checkpoint = torch.load(args.checkpoint, map_location="cpu", weights_only=False)
-    stats = NormalizationStats(
-        *(np.asarray(checkpoint["stats"][k]) for k in ("mean", "std", "used_dims"))
-    )
+    model, checkpoint = load_checkpoint(args.checkpoint)
     out = Path(args.out)
+    extra = {
+        "steps": int(checkpoint["step"]),
+        "wall_seconds": float(checkpoint["wall_seconds"]),
+        "validation_metric": checkpoint["validation_metric"],
+        "best_validation": float(checkpoint["best_validation"]),
+    }
     path = export_model(
-        checkpoint["config"], checkpoint["model"], stats, out, args.name or out.stem,
-        extra={"steps": int(checkpoint.get("step", 0))},
+        checkpoint["config"], model.state_dict(), stats_from_tensors(checkpoint["stats"]), out,
+        args.name or out.stem, extra,
     )  # fmt: skip
     print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
     return 0

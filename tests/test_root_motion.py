@@ -16,8 +16,11 @@ def world_joints(rows, skeleton, steps_per_row):
 
 @pytest.mark.parametrize(
     ("skeleton", "take", "full_rate"),
-    [(H36M, datasets.h36m_take(5, "walking", 1), True), (H36M, datasets.h36m_take(5, "walking", 1), False),
-     (CMU, datasets.cmu_take("test", "walking", 1), False)],
+    [
+        (H36M, datasets.h36m_take(5, "walking", 1), True),
+        (H36M, datasets.h36m_take(5, "walking", 1), False),
+        (CMU, datasets.cmu_take("test", "walking", 1), False),
+    ],
     ids=["h36m-50hz", "h36m-25hz", "cmu"],
 )  # fmt: skip
 def test_integrated_root_keeps_the_stance_foot_still(data_root, skeleton, take, full_rate):
