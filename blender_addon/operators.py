@@ -1,0 +1,167 @@
+"""Operators: gather input, call :mod:`.session`, report. Each is undoable."""
+
+import bpy
+
+from . import session
+
+
+def _targets(context) -> list[bpy.types.Object]:
+    """The active armature and every other selected armature."""
+    active = context.active_object
+    chosen = [active] if active is not None and active.type == "ARMATURE" else []
+    chosen += [o for o in context.selected_objects if o.type == "ARMATURE" and o not in chosen]
+    return chosen
+
+
+class MOTION_OT_continue_motion(bpy.types.Operator):
+    """Predict how the take goes on after the cut, into a new action (the original is kept)"""
+
+    bl_idname = "motion.continue_motion"
+    bl_label = "Continue Motion"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return bool(_targets(context))
+
+    def execute(self, context):
+        settings = context.scene.motion_continuation
+        targets = _targets(context)
+        if not targets:
+            self.report({"ERROR"}, "select an armature (the character's skeleton) to continue")
+            return {"CANCELLED"}
+        wm = context.window_manager
+        wm.progress_begin(0.0, 1.0)
+        results = []
+        try:
+            for i, obj in enumerate(targets):
+
+                def progress(fraction, text, i=i, obj=obj):
+                    wm.progress_update((i + fraction) / len(targets))
+                    if context.workspace is not None:
+                        context.workspace.status_text_set(f"Continue Motion: {obj.name}: {text}")
+
+                try:
+                    results.append(
+                        session.continue_armature(
+                            obj,
+                            context.scene,
+                            settings.model,
+                            settings.cut(context.scene),
+                            settings.horizon_seconds(context.scene),
+                            settings.root_motion,
+                            settings.blend_frames,
+                            settings.skeleton,
+                            settings.pad_history,
+                            progress,
+                        )  # fmt: skip
+                    )
+                except session.ContinuationError as error:
+                    self.report({"ERROR"}, f"{obj.name}: {error}")
+                    return {"CANCELLED"}
+        finally:
+            wm.progress_end()
+            if context.workspace is not None:
+                context.workspace.status_text_set(None)
+        for result in results:
+            for warning in result.warnings:
+                self.report({"WARNING"}, warning)
+            error = (
+                f"; error vs. the take {result.mean_error_mm:.0f} mm "
+                f"({result.error_scene.mean():.3f} scene units) over {len(result.error_mm)} frames"
+                if result.error_mm is not None
+                else ""
+            )
+            keyed = f"{len(result.frames)} frames predicted with {result.model}"
+            self.report({"INFO"}, f"{result.action.name}: {keyed}{error}")
+        return {"FINISHED"}
+
+
+class MOTION_OT_apply_continuation(bpy.types.Operator):
+    """Write the predicted keys into the original action and remove the ghost"""
+
+    bl_idname = "motion.apply_continuation"
+    bl_label = "Apply Continuation"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return context.active_object is not None and session.RESULT in context.active_object
+
+    def execute(self, context):
+        try:
+            action = session.apply_continuation(context.active_object)
+        except session.ContinuationError as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"prediction written into {action.name}")
+        return {"FINISHED"}
+
+
+class MOTION_OT_discard_continuation(bpy.types.Operator):
+    """Give the armature its original action back and remove the prediction and ghost"""
+
+    bl_idname = "motion.discard_continuation"
+    bl_label = "Discard Continuation"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return context.active_object is not None and session.RESULT in context.active_object
+
+    def execute(self, context):
+        try:
+            action = session.discard_continuation(context.active_object)
+        except session.ContinuationError as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"back to {action.name if action else 'no action'}")
+        return {"FINISHED"}
+
+
+class MOTION_OT_set_joint_bone(bpy.types.Operator):
+    """Map a canonical joint to a bone of the active armature (empty: unmap)"""
+
+    bl_idname = "motion.set_joint_bone"
+    bl_label = "Set Joint Bone"
+    bl_options = {"REGISTER", "UNDO"}
+
+    skeleton: bpy.props.StringProperty()
+    joint: bpy.props.StringProperty()
+    bone: bpy.props.StringProperty()
+
+    @classmethod
+    def poll(cls, context):
+        return context.active_object is not None and context.active_object.type == "ARMATURE"
+
+    def execute(self, context):
+        from . import mapping
+
+        armature = context.active_object.data
+        if self.bone and self.bone not in armature.bones:
+            self.report({"ERROR"}, f"{context.active_object.name} has no bone named {self.bone}")
+            return {"CANCELLED"}
+        try:
+            mapping.set_joint_bone(armature, self.skeleton, self.joint, self.bone or None)
+        except mapping.MappingError as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        return {"FINISHED"}
+
+
+CLASSES = (
+    MOTION_OT_continue_motion,
+    MOTION_OT_apply_continuation,
+    MOTION_OT_discard_continuation,
+    MOTION_OT_set_joint_bone,
+)
+
+
+def register():
+    for cls in CLASSES:
+        bpy.utils.register_class(cls)
+
+
+def unregister():
+    for cls in reversed(CLASSES):
+        bpy.utils.unregister_class(cls)

@@ -1,0 +1,86 @@
+"""Add-on preferences: default model, a folder of the user's own weights, the runtime."""
+
+from pathlib import Path
+
+import bpy
+import numpy as np
+
+ADDON_ID = __package__  # "motion_continuation", or bl_ext.<repo>.motion_continuation
+
+
+def get(context=None):
+    """This add-on's preferences, or None where it runs unregistered (tests, batch)."""
+    context = context or bpy.context
+    addon = context.preferences.addons.get(ADDON_ID)
+    return addon.preferences if addon else None
+
+
+def extra_weights_folders(context=None) -> list[Path]:
+    prefs = get(context)
+    folder = bpy.path.abspath(prefs.weights_folder) if prefs and prefs.weights_folder else ""
+    return [Path(folder)] if folder and Path(folder).is_dir() else []
+
+
+_checked: dict[tuple[str, float], bool] = {}  # (path, mtime) -> loads cleanly
+_items: list[tuple[str, str, str]] = []  # Blender needs dynamic enum items kept alive
+
+
+FAMILIES = [
+    ("cha", "CHA", "Convolutional Hierarchical Autoencoder, for the rig's skeleton"),
+    ("dgcn", "DGCN", "Densely connected GCN, for the rig's skeleton"),
+    ("zero-velocity", "Zero velocity", "Hold the last pose (baseline)"),
+    ("constant-velocity", "Constant velocity", "Keep every joint turning as it was (baseline)"),
+]
+
+
+def user_models(context=None) -> list[str]:
+    """Weights files in the extra folder that load (a damaged or foreign .npz is left out)."""
+    from motion_core.runtime.weights import WeightsError, load_weights
+
+    names = []
+    for folder in extra_weights_folders(context):
+        for path in sorted(folder.glob("*.npz")):
+            key = (str(path), path.stat().st_mtime)
+            if key not in _checked:
+                try:
+                    load_weights(path)
+                    _checked[key] = True
+                except WeightsError:
+                    _checked[key] = False
+            if _checked[key]:
+                names.append(path.stem)
+    return names
+
+
+def model_items(self, context):
+    _items[:] = FAMILIES + [
+        (name, name, f"Your weights file {name}.npz") for name in user_models(context)
+    ]
+    return _items
+
+
+class MotionPreferences(bpy.types.AddonPreferences):
+    bl_idname = ADDON_ID
+
+    default_model: bpy.props.EnumProperty(
+        name="Default model", items=model_items, description="The model a new scene starts with"
+    )
+    weights_folder: bpy.props.StringProperty(
+        name="Extra weights folder",
+        subtype="DIR_PATH",
+        description="Weights files (.npz) found here are listed in the model menu once they load",
+    )
+
+    def draw(self, context):
+        layout = self.layout
+        layout.prop(self, "default_model")
+        layout.prop(self, "weights_folder")
+        layout.label(text=f"Runtime: numpy {np.__version__} (torch-free)", icon="INFO")
+
+
+def register():
+    bpy.utils.register_class(MotionPreferences)
+
+
+def unregister():
+    bpy.utils.unregister_class(MotionPreferences)

@@ -1,0 +1,61 @@
+"""The scene's Continue Motion settings (what the panel and the operator share)."""
+
+import bpy
+
+from . import preferences
+
+ROOT_ITEMS = [
+    ("continue", "Continue", "Keep the observed walking speed and turning rate"),
+    ("in_place", "In place", "Keep the root where it is at the cut"),
+]
+HORIZON_UNITS = [("SECONDS", "Seconds", ""), ("FRAMES", "Frames", "")]
+SKELETON_ITEMS = [
+    ("AUTO", "By the mapping", "The skeleton the bone names map to"),
+    ("h36m", "Human3.6M", "32-joint Human3.6M skeleton"),
+    ("cmu", "CMU", "38-joint CMU skeleton"),
+]
+
+
+class MotionSettings(bpy.types.PropertyGroup):
+    model: bpy.props.EnumProperty(name="Model", items=preferences.model_items)
+    skeleton: bpy.props.EnumProperty(name="Skeleton", items=SKELETON_ITEMS, default="AUTO")
+    use_current_frame: bpy.props.BoolProperty(
+        name="Cut at current frame", default=True, description="Cut where the playhead is"
+    )
+    cut_frame: bpy.props.IntProperty(name="Cut frame", default=1, description="Last observed frame")
+    horizon: bpy.props.FloatProperty(
+        name="Horizon", default=1.0, min=0.04, soft_max=4.0,
+        description="How far to predict; quality falls past about 1 s",
+    )  # fmt: skip
+    horizon_unit: bpy.props.EnumProperty(name="Unit", items=HORIZON_UNITS, default="SECONDS")
+    root_motion: bpy.props.EnumProperty(name="Root motion", items=ROOT_ITEMS, default="continue")
+    blend_frames: bpy.props.IntProperty(
+        name="Blend frames", default=3, min=0, max=12,
+        description="25 Hz frames over which the prediction eases in from the observed motion",
+    )  # fmt: skip
+    pad_history: bpy.props.BoolProperty(
+        name="Pad short history", default=False,
+        description="When the take is shorter than the model needs, repeat its first pose (warns)",
+    )  # fmt: skip
+    show_error_lines: bpy.props.BoolProperty(
+        name="Error lines", default=False,
+        description="Draw a line from each predicted joint to the true one in the viewport",
+    )  # fmt: skip
+
+    def cut(self, scene) -> int:
+        return scene.frame_current if self.use_current_frame else self.cut_frame
+
+    def horizon_seconds(self, scene) -> float:
+        if self.horizon_unit == "SECONDS":
+            return self.horizon
+        return self.horizon * scene.render.fps_base / scene.render.fps
+
+
+def register():
+    bpy.utils.register_class(MotionSettings)
+    bpy.types.Scene.motion_continuation = bpy.props.PointerProperty(type=MotionSettings)
+
+
+def unregister():
+    del bpy.types.Scene.motion_continuation
+    bpy.utils.unregister_class(MotionSettings)

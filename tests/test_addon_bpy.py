@@ -1,0 +1,176 @@
+"""The add-on end to end on the real bpy module: Continue Motion, Apply, Discard, errors."""
+
+import numpy as np
+import pytest
+
+bpy = pytest.importorskip("bpy")
+
+import blender_addon  # noqa: E402
+from blender_addon import actions, ghost, session  # noqa: E402
+from motion_core import datasets  # noqa: E402
+from sample_rigs.rigs import build_rig, key_take  # noqa: E402
+
+CUT = 76  # scene frame; at 25 fps the take's first 3 s are history
+
+
+@pytest.fixture
+def scene():
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    blender_addon.register()
+    scene = bpy.context.scene
+    scene.render.fps, scene.render.fps_base = 25, 1.0
+    yield scene
+    blender_addon.unregister()
+
+
+@pytest.fixture
+def walking(data_root):
+    return datasets.load_take(datasets.h36m_take(5, "walking", 1), data_root)[100:250]
+
+
+def make_rig(scene, take):
+    obj = build_rig("h36m", name="Walker")
+    key_take(obj, take, start_frame=1, action_name="walk")
+    bpy.context.view_layer.objects.active = obj
+    obj.select_set(True)
+    scene.frame_set(CUT)
+    return obj
+
+
+def world_heads(obj, frame):
+    bpy.context.scene.frame_set(frame)
+    return np.array([tuple(obj.matrix_world @ b.head) for b in obj.pose.bones])
+
+
+def run_operator(scene, model="zero-velocity", horizon=1.0):
+    settings = scene.motion_continuation
+    settings.model = model
+    settings.horizon = horizon
+    return bpy.ops.motion.continue_motion()
+
+
+def test_continue_motion_keeps_the_original_and_adds_a_ghost(scene, walking):
+    obj = make_rig(scene, walking)
+    original = obj.animation_data.action
+    before = actions.snapshot(original, obj)
+    assert run_operator(scene) == {"FINISHED"}
+    result = obj.animation_data.action
+    assert result.name == "walk.continued" and result != original
+    after = actions.snapshot(original, obj)
+    assert before.keys() == after.keys()
+    for channel, keys in before.items():
+        for attribute, values in keys.items():
+            np.testing.assert_array_equal(values, after[channel][attribute], err_msg=str(channel))
+    # Keys at every scene frame of the horizon, on a mapped bone's rotation.
+    curve = actions.fcurves_of(result, obj).find(
+        'pose.bones["LeftUpLeg"].rotation_quaternion', index=0
+    )
+    frames = actions.read_keys(curve)["co"][:, 0]
+    assert set(range(CUT + 1, CUT + 26)) <= set(np.round(frames).astype(int))
+    shadow = ghost.ghost_of(obj)
+    assert (
+        shadow is not None
+        and shadow.name == "Walker_ghost"
+        and shadow["motion_ghost_of"] == "Walker"
+    )
+    assert shadow.animation_data.action == original and shadow.hide_select
+    # The ghost plays the truth: its bones are where the original action puts them.
+    truth_heads = world_heads(shadow, CUT + 10)
+    with session.playing(obj, original):
+        np.testing.assert_allclose(world_heads(obj, CUT + 10), truth_heads, atol=1e-6)
+    # Re-running replaces, it does not stack.
+    assert run_operator(scene, "constant-velocity") == {"FINISHED"}
+    assert len([a for a in bpy.data.actions if a.name.startswith("walk.continued")]) == 1
+    assert len([o for o in bpy.data.objects if o.get("motion_ghost_of") == "Walker"]) == 1
+
+
+def test_reported_error_is_the_mpjpe_of_the_two_actions(scene, walking):
+    obj = make_rig(scene, walking)
+    assert run_operator(scene, "constant-velocity") == {"FINISHED"}
+    state = obj[session.RESULT]
+    reported = np.array(state["error_scene"])
+    shadow = ghost.ghost_of(obj)
+    root = obj.pose.bones[0].name
+    independent = []
+    for k in range(1, 26):
+        heads = []
+        for armature in (obj, shadow):
+            scene.frame_set(CUT + k)
+            root_matrix = np.array(armature.matrix_world @ armature.pose.bones[root].matrix)
+            world = np.array(
+                [(*(armature.matrix_world @ b.head), 1.0) for b in armature.pose.bones]
+            )
+            heads.append(
+                (np.linalg.inv(root_matrix) @ world.T).T[:, :3] * np.linalg.norm(root_matrix[:3, 0])
+            )
+        independent.append(np.linalg.norm(heads[0] - heads[1], axis=-1).mean())
+    np.testing.assert_allclose(reported, independent, rtol=1e-4, atol=1e-6)
+    np.testing.assert_allclose(np.array(state["error_mm"]), reported / 0.001, rtol=1e-6)
+
+
+def test_apply_writes_into_the_original_and_discard_restores(scene, walking):
+    obj = make_rig(scene, walking)
+    original = obj.animation_data.action
+    before = actions.snapshot(original, obj)
+    assert run_operator(scene) == {"FINISHED"}
+    assert bpy.ops.motion.discard_continuation() == {"FINISHED"}
+    assert obj.animation_data.action == original and ghost.ghost_of(obj) is None
+    assert "walk.continued" not in bpy.data.actions and session.RESULT not in obj
+    assert run_operator(scene, "constant-velocity") == {"FINISHED"}
+    predicted_heads = world_heads(obj, CUT + 20)
+    assert bpy.ops.motion.apply_continuation() == {"FINISHED"}
+    assert obj.animation_data.action == original
+    np.testing.assert_allclose(world_heads(obj, CUT + 20), predicted_heads, atol=1e-5)
+    after = actions.snapshot(original, obj)
+    for channel, keys in before.items():  # keys up to the cut are the user's, untouched
+        kept = keys["co"][:, 0] <= CUT
+        np.testing.assert_array_equal(after[channel]["co"][: kept.sum()], keys["co"][kept])
+
+
+def scene_state(obj):
+    return (
+        sorted(bpy.data.actions.keys()),
+        sorted(bpy.data.objects.keys()),
+        obj.animation_data.action if obj.animation_data else None,
+        {
+            k: {a: v.tobytes() for a, v in keys.items()}  # bytes: NaN keys compare equal
+            for k, keys in actions.snapshot(obj.animation_data.action, obj).items()
+        }
+        if obj.animation_data and obj.animation_data.action
+        else None,
+    )
+
+
+@pytest.mark.parametrize(
+    "problem", ["short history", "no animation", "unmapped", "nan keys", "bad weights"]
+)
+def test_bad_input_is_refused_and_changes_nothing(scene, walking, tmp_path, problem):
+    obj = make_rig(scene, walking)
+    cut, model, expected = CUT, "constant-velocity", None
+    if problem == "short history":
+        cut, expected = 1, "history"
+    elif problem == "no animation":
+        obj.animation_data.action = None
+        expected = "no animation"
+    elif problem == "unmapped":
+        obj.data.bones["LeftHand"].name = "Paw"
+        expected = "LeftHand"
+    elif problem == "nan keys":
+        curve = actions.fcurves_of(obj.animation_data.action, obj)[5]
+        curve.keyframe_points[40].co.y = float("nan")
+        curve.update()  # as an edit in the UI would: handles follow the key
+        scene.frame_set(CUT)
+        expected = "NaN"
+    else:
+        bad = tmp_path / "broken.npz"
+        bad.write_bytes(b"PK\x03\x04 not really a zip")
+        model, expected = str(bad), "broken.npz"
+    before = scene_state(obj)
+    with pytest.raises(session.ContinuationError, match=expected):
+        session.continue_armature(obj, scene, model, cut, 1.0)
+    assert scene_state(obj) == before
+    if problem != "bad weights":  # the operator reports the same refusal
+        scene.frame_set(cut)
+        with pytest.raises(RuntimeError, match=expected):
+            run_operator(scene, "constant-velocity")
+        assert scene_state(obj) == before
