@@ -1,0 +1,302 @@
+"""Blender side of the conversion: an armature's evaluated motion <-> canonical motion.
+
+The maths is in :mod:`motion_core.retarget`; this module turns bpy data into
+arrays and back:
+
+* :func:`bind` pairs an armature object with a canonical skeleton (the bone
+  mapping of :mod:`blender_addon.mapping`, the rest pose, the object's world
+  matrix at the time of binding, which should be the one the character stands
+  in).
+* :func:`read_motion` samples the *evaluated* pose (actions, NLA, drivers and
+  constraints, the object's own animation) at any fractional scene frames;
+  :func:`read_history` picks the 25 Hz instants that end at the cut, whatever
+  the scene's ``fps`` / ``fps_base``. Canonical data are in world space: moving
+  the armature object moves the motion.
+* :func:`write_motion` turns 25 Hz canonical motion (its first frame at the
+  cut) into keys at every whole scene frame from the cut to the end of the
+  motion, in each bone's own rotation mode, continuous with the pose at the
+  cut, in a new action; the user's action is not touched. Every bone gets
+  location, rotation and scale keys, so the new action fully defines the pose:
+  mapped bones reach their canonical targets, bones the mapping does not cover
+  keep their pose at the cut, and so do the mapped bones' location (except the
+  root's, which carries the root trajectory) and scale. A channel that does not
+  change gets one key. Keys are linear: the motion is sampled at every frame.
+  The object is assumed to stand still after the cut (its world matrix at the
+  cut is used), and bones to inherit rotation and scale (Blender's default);
+  constraints on mapped bones still act on top of the written keys.
+* :func:`action_fcurves` is the one place that knows Blender 4.2's
+  ``Action.fcurves`` from 4.4+/5.0's slotted, layered actions.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import bpy
+import numpy as np
+
+from blender_addon.mapping import mapping_for, validate_mapping
+from motion_core import retarget
+from motion_core.datasets import MODEL_FPS
+from motion_core.retarget import CanonicalMotion, RigBinding
+from motion_core.skeleton import Skeleton
+
+_ROTATION_PATHS = {"QUATERNION": "rotation_quaternion", "AXIS_ANGLE": "rotation_axis_angle"}
+_LINEAR = bpy.types.Keyframe.bl_rna.properties["interpolation"].enum_items["LINEAR"].value
+
+
+def scene_fps(scene: bpy.types.Scene) -> float:
+    return scene.render.fps / scene.render.fps_base
+
+
+def rotation_path(mode: str) -> str:
+    """The pose-bone property that holds rotations in ``mode``."""
+    return _ROTATION_PATHS.get(mode, "rotation_euler")
+
+
+def _bulk(collection, attribute: str, width: int) -> np.ndarray:
+    """``foreach_get`` of a float property of every item. -> (N, width) float64."""
+    buffer = np.empty(len(collection) * width, dtype=np.float32)
+    collection.foreach_get(attribute, buffer)
+    return buffer.reshape(len(collection), width).astype(np.float64)
+
+
+def _matrices(collection, attribute: str) -> np.ndarray:
+    """A 4x4 matrix property of every item (Blender stores them by column). -> (N, 4, 4)."""
+    return np.swapaxes(_bulk(collection, attribute, 16).reshape(-1, 4, 4), -1, -2)
+
+
+@dataclass(frozen=True)
+class RigLayout:
+    """An armature's bones in pose-bone order: names, parents, rest matrices."""
+
+    names: tuple[str, ...]
+    parents: np.ndarray  # (B,) -1 for none
+    rest_local: np.ndarray  # (B, 4, 4) bone.matrix_local, armature space
+
+    @classmethod
+    def of(cls, obj: bpy.types.Object) -> RigLayout:
+        names = tuple(pb.name for pb in obj.pose.bones)
+        index = {name: i for i, name in enumerate(names)}
+        bones = obj.data.bones
+        order = [index[b.name] for b in bones]
+        rest = np.empty((len(names), 4, 4))
+        rest[order] = _matrices(bones, "matrix_local")
+        parents = np.array([index[pb.parent.name] if pb.parent else -1 for pb in obj.pose.bones])
+        return cls(names, parents, rest)
+
+
+def _check_armature(obj) -> None:
+    if obj is None or obj.type != "ARMATURE":
+        raise ValueError("select an armature object (the character's skeleton)")
+    scale = np.array(obj.matrix_world.to_scale())
+    if np.ptp(scale) > 1e-4 * np.max(np.abs(scale)):
+        raise ValueError(
+            f"{obj.name} is scaled unevenly ({', '.join(f'{s:.3g}' for s in scale)}); "
+            "apply its scale (Object > Apply > Scale) first"
+        )
+
+
+def bind(
+    obj: bpy.types.Object,
+    skeleton: Skeleton,
+    joints: Mapping[str, str] | None = None,
+    fill: np.ndarray | None = None,
+) -> RigBinding:
+    """Bind an armature object to ``skeleton``. ``joints`` {canonical joint: bone}
+    defaults to the mapping stored on the armature, or a detected one."""
+    _check_armature(obj)
+    layout = RigLayout.of(obj)
+    if joints is None:
+        joints = mapping_for(obj.data, skeleton.name, layout.names)
+    else:
+        validate_mapping(joints, skeleton.name, layout.names)
+    index = {name: i for i, name in enumerate(layout.names)}
+    joint_bones = [index[joints[j]] if joints.get(j) else -1 for j in skeleton.joint_names]
+    rest_world = np.array(obj.matrix_world) @ layout.rest_local
+    return retarget.bind_rig(skeleton, joint_bones, rest_world, fill)
+
+
+def read_motion(
+    obj: bpy.types.Object,
+    binding: RigBinding,
+    frames: Sequence[float],
+    scene: bpy.types.Scene | None = None,
+) -> CanonicalMotion:
+    """The evaluated pose at scene ``frames`` (fractional allowed) -> canonical motion (T, ...).
+    The scene's current frame is restored afterwards."""
+    scene = scene or bpy.context.scene
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    count = len(obj.pose.bones)
+    buffer = np.empty(count * 16, dtype=np.float32)
+    world = np.empty((len(frames), count, 4, 4))
+    current = scene.frame_current, scene.frame_subframe
+    try:
+        for i, frame in enumerate(frames):  # each instant needs its own depsgraph evaluation
+            whole = int(np.floor(frame))
+            scene.frame_set(whole, subframe=float(frame - whole))
+            evaluated = obj.evaluated_get(depsgraph)
+            evaluated.pose.bones.foreach_get("matrix", buffer)
+            pose = np.swapaxes(buffer.reshape(count, 4, 4), -1, -2)
+            world[i] = np.array(evaluated.matrix_world) @ pose
+    finally:
+        scene.frame_set(current[0], subframe=current[1])
+    return retarget.canonical_from_world_pose(binding, world)
+
+
+def read_history(
+    obj: bpy.types.Object,
+    binding: RigBinding,
+    cut_frame: float,
+    count: int,
+    scene: bpy.types.Scene | None = None,
+) -> CanonicalMotion:
+    """The ``count`` 25 Hz samples that end at ``cut_frame`` (the last one at the cut)."""
+    scene = scene or bpy.context.scene
+    frames = retarget.history_frames(cut_frame, count, scene_fps(scene))
+    return read_motion(obj, binding, frames, scene)
+
+
+@dataclass(frozen=True)
+class _PoseChannels:
+    """Every pose bone's channels and basis at one frame, in pose-bone order."""
+
+    modes: list[str]
+    location: np.ndarray  # (B, 3)
+    rotation: list[np.ndarray]  # per bone, its mode's values (4 or 3)
+    scale: np.ndarray  # (B, 3)
+    basis: np.ndarray  # (B, 4, 4)
+    object_world: np.ndarray  # (4, 4)
+
+
+def _pose_channels_at(obj, scene, frame: float) -> _PoseChannels:
+    current = scene.frame_current, scene.frame_subframe
+    whole = int(np.floor(frame))
+    scene.frame_set(whole, subframe=float(frame - whole))
+    try:
+        bones = obj.pose.bones
+        modes = [pb.rotation_mode for pb in bones]
+        by_path = {
+            "rotation_quaternion": _bulk(bones, "rotation_quaternion", 4),
+            "rotation_axis_angle": _bulk(bones, "rotation_axis_angle", 4),
+            "rotation_euler": _bulk(bones, "rotation_euler", 3),
+        }
+        rotation = [by_path[rotation_path(mode)][b] for b, mode in enumerate(modes)]
+        return _PoseChannels(
+            modes,
+            _bulk(bones, "location", 3),
+            rotation,
+            _bulk(bones, "scale", 3),
+            _matrices(bones, "matrix_basis"),
+            np.array(obj.matrix_world),
+        )
+    finally:
+        scene.frame_set(current[0], subframe=current[1])
+
+
+def write_motion(
+    obj: bpy.types.Object,
+    binding: RigBinding,
+    motion: CanonicalMotion,
+    cut_frame: float,
+    action_name: str | None = None,
+    scene: bpy.types.Scene | None = None,
+) -> bpy.types.Action:
+    """Key 25 Hz canonical ``motion`` (``motion[0]`` at ``cut_frame``) into a new action.
+
+    Returns the action, not assigned (see :func:`assign_action`). Keys sit at
+    every whole frame from the cut to ``cut_frame + (len(motion) - 1)`` 25 Hz steps.
+    """
+    _check_armature(obj)
+    scene = scene or bpy.context.scene
+    fps = scene_fps(scene)
+    frames = retarget.key_frames(cut_frame, len(motion) - 1, fps)
+    sampled = retarget.resample_motion(
+        motion, np.arange(len(motion)), (frames - cut_frame) * MODEL_FPS / fps
+    )
+    layout = RigLayout.of(obj)
+    held = _pose_channels_at(obj, scene, cut_frame)
+    rotations, root_heads = retarget.world_targets_from_canonical(binding, sampled)
+    targets = {int(b): rotations[:, j] for j, b in enumerate(binding.joint_bones) if b >= 0}
+    basis = retarget.bone_basis_from_targets(
+        layout.parents, layout.rest_local, held.object_world, held.basis, targets,
+        (binding.root_bone, root_heads),
+    )  # fmt: skip
+    channels = []
+    for b, name in enumerate(layout.names):
+        mode = held.modes[b]
+        if b in targets:
+            rotation = retarget.rotation_to_channels(
+                retarget.rotation_part(basis[:, b]), mode, held.rotation[b]
+            )
+        else:
+            rotation = np.broadcast_to(held.rotation[b], (len(frames), len(held.rotation[b])))
+        location = (
+            basis[:, b, :3, 3]
+            if b == binding.root_bone
+            else np.broadcast_to(held.location[b], (len(frames), 3))
+        )
+        scale = np.broadcast_to(held.scale[b], (len(frames), 3))
+        path = f'pose.bones["{bpy.utils.escape_identifier(name)}"]'
+        for prop, values in (
+            ("location", location),
+            (rotation_path(mode), rotation),
+            ("scale", scale),
+        ):
+            channels.extend(
+                (f"{path}.{prop}", i, name, values[:, i]) for i in range(values.shape[1])
+            )
+    action = bpy.data.actions.new(action_name or f"{obj.name} continuation")
+    write_keys(action, obj, frames, channels)
+    return action
+
+
+# ---- actions -----------------------------------------------------------------------
+def action_fcurves(action: bpy.types.Action, obj: bpy.types.Object):
+    """The F-curves of ``action`` for an object, and the keyword ``fcurves.new`` takes
+    for the group name: on Blender 4.4+ (slotted, layered actions; 5.0 has no
+    ``Action.fcurves``) the channelbag of the action's first slot, made for ``obj``
+    when the action has none; on 4.2 ``action.fcurves``."""
+    try:
+        from bpy_extras.anim_utils import action_ensure_channelbag_for_slot
+    except ImportError:
+        return action.fcurves, "action_group"
+    slot = (
+        action.slots[0] if len(action.slots) else action.slots.new(id_type="OBJECT", name=obj.name)
+    )
+    return action_ensure_channelbag_for_slot(action, slot).fcurves, "group_name"
+
+
+def write_keys(
+    action: bpy.types.Action,
+    obj: bpy.types.Object,
+    frames: np.ndarray,
+    channels: Sequence[tuple[str, int, str, np.ndarray]],
+) -> None:
+    """Key ``(data_path, index, group, values (F,))`` channels at ``frames`` (F,), in bulk,
+    linear; a channel whose values do not change gets a single key at ``frames[0]``."""
+    fcurves, group_keyword = action_fcurves(action, obj)
+    frames = np.asarray(frames, dtype=np.float64)
+    for data_path, index, group, values in channels:
+        values = np.asarray(values, dtype=np.float64)
+        count = 1 if np.all(values == values[0]) else len(frames)
+        curve = fcurves.new(data_path, index=index, **{group_keyword: group})
+        points = curve.keyframe_points
+        points.add(count)
+        points.foreach_set(
+            "co", np.stack([frames[:count], values[:count]], -1).ravel().astype(np.float32)
+        )
+        points.foreach_set("interpolation", np.full(count, _LINEAR, dtype=np.int32))
+        curve.update()
+
+
+def assign_action(obj: bpy.types.Object, action: bpy.types.Action) -> None:
+    """Make ``action`` animate ``obj``; the action it replaces gets a fake user so it
+    is kept in the file."""
+    animation = obj.animation_data or obj.animation_data_create()
+    if animation.action is not None and animation.action != action:
+        animation.action.use_fake_user = True
+    animation.action = action
+    if hasattr(animation, "action_slot") and len(action.slots):
+        animation.action_slot = action.slots[0]
