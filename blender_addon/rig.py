@@ -24,7 +24,8 @@ arrays and back:
   The object is assumed to stand still after the cut (its world matrix at the
   cut is used), and bones to inherit rotation and scale (Blender's default);
   constraints on mapped bones still act on top of the written keys.
-* :func:`action_fcurves` is the one place that knows Blender 4.2's
+* :func:`key_channels` writes keys in bulk (``foreach_set``) through
+  :mod:`blender_addon.actions`, the one place that knows Blender 4.2's
   ``Action.fcurves`` from 4.4+/5.0's slotted, layered actions.
 """
 
@@ -36,6 +37,7 @@ from dataclasses import dataclass
 import bpy
 import numpy as np
 
+from blender_addon import actions
 from blender_addon.mapping import mapping_for, validate_mapping
 from motion_core import retarget
 from motion_core.datasets import MODEL_FPS
@@ -205,7 +207,7 @@ def write_motion(
 ) -> bpy.types.Action:
     """Key 25 Hz canonical ``motion`` (``motion[0]`` at ``cut_frame``) into a new action.
 
-    Returns the action, not assigned (see :func:`assign_action`). Keys sit at
+    Returns the action, not assigned (:func:`blender_addon.actions.assign`). Keys sit at
     every whole frame from the cut to ``cut_frame + (len(motion) - 1)`` 25 Hz steps.
     """
     _check_armature(obj)
@@ -248,55 +250,29 @@ def write_motion(
                 (f"{path}.{prop}", i, name, values[:, i]) for i in range(values.shape[1])
             )
     action = bpy.data.actions.new(action_name or f"{obj.name} continuation")
-    write_keys(action, obj, frames, channels)
+    key_channels(action, obj, frames, channels)
     return action
 
 
-# ---- actions -----------------------------------------------------------------------
-def action_fcurves(action: bpy.types.Action, obj: bpy.types.Object):
-    """The F-curves of ``action`` for an object, and the keyword ``fcurves.new`` takes
-    for the group name: on Blender 4.4+ (slotted, layered actions; 5.0 has no
-    ``Action.fcurves``) the channelbag of the action's first slot, made for ``obj``
-    when the action has none; on 4.2 ``action.fcurves``."""
-    try:
-        from bpy_extras.anim_utils import action_ensure_channelbag_for_slot
-    except ImportError:
-        return action.fcurves, "action_group"
-    slot = (
-        action.slots[0] if len(action.slots) else action.slots.new(id_type="OBJECT", name=obj.name)
-    )
-    return action_ensure_channelbag_for_slot(action, slot).fcurves, "group_name"
-
-
-def write_keys(
+# ---- keys --------------------------------------------------------------------------
+def key_channels(
     action: bpy.types.Action,
     obj: bpy.types.Object,
     frames: np.ndarray,
     channels: Sequence[tuple[str, int, str, np.ndarray]],
 ) -> None:
-    """Key ``(data_path, index, group, values (F,))`` channels at ``frames`` (F,), in bulk,
-    linear; a channel whose values do not change gets a single key at ``frames[0]``."""
-    fcurves, group_keyword = action_fcurves(action, obj)
+    """Key ``(data_path, index, group, values (F,))`` channels of ``obj`` at ``frames``
+    (F,) into ``action``, in bulk, linear; a channel whose values do not change gets a
+    single key at ``frames[0]``."""
+    fcurves = actions.fcurves_of(action, obj, create=True)
     frames = np.asarray(frames, dtype=np.float64)
     for data_path, index, group, values in channels:
         values = np.asarray(values, dtype=np.float64)
         count = 1 if np.all(values == values[0]) else len(frames)
-        curve = fcurves.new(data_path, index=index, **{group_keyword: group})
-        points = curve.keyframe_points
+        points = actions.new_fcurve(fcurves, data_path, index, group).keyframe_points
         points.add(count)
-        points.foreach_set(
-            "co", np.stack([frames[:count], values[:count]], -1).ravel().astype(np.float32)
-        )
+        co = np.stack([frames[:count], values[:count]], -1).ravel()
+        points.foreach_set("co", co.astype(np.float32))
         points.foreach_set("interpolation", np.full(count, _LINEAR, dtype=np.int32))
+    for curve in fcurves:
         curve.update()
-
-
-def assign_action(obj: bpy.types.Object, action: bpy.types.Action) -> None:
-    """Make ``action`` animate ``obj``; the action it replaces gets a fake user so it
-    is kept in the file."""
-    animation = obj.animation_data or obj.animation_data_create()
-    if animation.action is not None and animation.action != action:
-        animation.action.use_fake_user = True
-    animation.action = action
-    if hasattr(animation, "action_slot") and len(action.slots):
-        animation.action_slot = action.slots[0]

@@ -28,8 +28,9 @@ import bpy
 import numpy as np
 from mathutils import Matrix
 
+from blender_addon.actions import assign
 from blender_addon.mapping import PRESETS
-from blender_addon.rig import assign_action, rotation_path, write_keys
+from blender_addon.rig import key_channels, rotation_path
 from motion_core.kinematics import (
     CANONICAL_TO_BLENDER,
     forward_kinematics_with_rotations,
@@ -197,6 +198,6 @@ def key_take(
             location = (head - np.array(bone.head_local)) @ rest  # rest.T @ (head - rest head)
             channels.extend((f"{path}.location", i, bone.name, location[:, i]) for i in range(3))
     action = bpy.data.actions.new(action_name or f"{obj.name} take")
-    write_keys(action, obj, times, channels)
-    assign_action(obj, action)
+    key_channels(action, obj, times, channels)
+    assign(obj, action)
     return action
