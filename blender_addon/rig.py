@@ -211,6 +211,10 @@ def write_motion(
     every whole frame from the cut to ``cut_frame + (len(motion) - 1)`` 25 Hz steps.
     """
     _check_armature(obj)
+    if len(motion) < 2:
+        raise ValueError("write_motion needs the cut's frame and at least one frame after it")
+    if not (np.all(np.isfinite(motion.expmaps)) and np.all(np.isfinite(motion.root_positions))):
+        raise ValueError("the motion to key holds NaN or infinite values; nothing was written")
     scene = scene or bpy.context.scene
     fps = scene_fps(scene)
     frames = retarget.key_frames(cut_frame, len(motion) - 1, fps)

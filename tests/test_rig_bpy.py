@@ -390,3 +390,18 @@ def ancestors(skeleton, joint):
     while joint > 0:
         joint = int(skeleton.parents[joint])
         yield joint
+
+
+def test_bad_input_is_refused_with_a_clear_message(takes):
+    obj = build_rig(H36M)
+    binding = rig.bind(obj, H36M)
+    motion = CanonicalMotion.from_frames(takes["h36m"][:10])
+    motion.expmaps[3, 5] = np.nan
+    actions_before = len(bpy.data.actions)
+    with pytest.raises(ValueError, match="NaN"):
+        rig.write_motion(obj, binding, motion, cut_frame=1)
+    assert len(bpy.data.actions) == actions_before
+    obj.scale = (1.0, 2.0, 1.0)
+    bpy.context.view_layer.update()
+    with pytest.raises(ValueError, match="apply its scale"):
+        rig.bind(obj, H36M)
