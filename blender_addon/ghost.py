@@ -58,7 +58,8 @@ def ensure_ghost(
         _collection(scene).objects.link(ghost)
         follow = ghost.constraints.new("COPY_TRANSFORMS")
         follow.target = obj
-        bpy.context.view_layer.update()  # gives the new object its pose    ghost.data.display_type = "WIRE"
+        bpy.context.view_layer.update()  # gives the new object its pose
+    ghost.data.display_type = "WIRE"
     ghost.show_in_front = True
     ghost.display_type = "WIRE"
     ghost.hide_select = True
