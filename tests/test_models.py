@@ -6,7 +6,7 @@ import torch
 from scipy.spatial.transform import Rotation
 
 from motion_core import datasets, models, train
-from motion_core.models.cha import CHA, d_loss, link_input_indices
+from motion_core.models.cha import CHA, d_loss
 from motion_core.models.dgcn import DGCN, dct_matrix, trajectory_loss
 from motion_core.rotations import expmap_to_rotmat
 from motion_core.skeleton import CMU, H36M, get_skeleton
@@ -102,7 +102,7 @@ def test_cha_hierarchy_is_wired_as_the_skeleton_declares():
     skeleton = H36M
     torch.manual_seed(0)
     encoder = models.build_model(tiny_config("cha")).eval().long_encoder
-    indices = link_input_indices(skeleton)
+    indices = skeleton.link_used_positions()
     parts = list(skeleton.part_links)
     # A left-arm dimension that no other part's link reads: the left forearm's.
     arm_links = set(skeleton.part_links["left_arm"])
@@ -125,7 +125,7 @@ def test_cha_hierarchy_is_wired_as_the_skeleton_declares():
 
 def test_cha_links_read_exactly_the_skeleton_columns():
     for skeleton in (H36M, CMU):
-        for link, idx in zip(skeleton.links, link_input_indices(skeleton), strict=True):
+        for link, idx in zip(skeleton.links, skeleton.link_used_positions(), strict=True):
             np.testing.assert_array_equal(skeleton.used_dims[idx], skeleton.link_dims(link))
 
 

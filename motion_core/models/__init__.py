@@ -58,13 +58,15 @@ def _cha(dataset: str, preset: str) -> dict:
         "validate_every": 2_000, "validation_windows": 256, "seed": 0,
     }  # fmt: skip
     if preset == "cpu":
-        # Measured on 2 cores: Table 3.1's full width runs 25 recursive steps at
-        # about 0.3 steps/s, too slow for 90 minutes; halved filters, a 10-frame
-        # training horizon (eta^k leaves frames past 10 a quarter of the weight)
-        # and a larger learning rate make the run fit.
-        model.update(filters=[32, 128, 160], feature=256)
+        # Measured on this machine's 2 cores (shared): Table 3.1 at batch 16
+        # and 25 recursive frames runs 0.46 steps/s (7 k samples a minute is
+        # under a tenth of an epoch in 90 minutes). Halved filters, a 10-frame
+        # training horizon (eta^k leaves frames 11-25 a quarter of the D-loss
+        # weight) and a 10x learning rate run 1.3 steps/s at batch 32:
+        # 6.5 k steps, about 85 minutes plus validation.
+        model.update(filters=[32, 128, 160])
         train.update(
-            batch_size=32, lr=5e-4, lr_decay=0.5, lr_decay_every=1_500, steps=4_500,
+            batch_size=32, lr=5e-4, lr_decay=0.5, lr_decay_every=2_200, steps=6_500,
             output_frames=10, validate_every=500, validation_windows=128,
         )  # fmt: skip
     return {"model": model, "train": train}
@@ -85,12 +87,17 @@ def _dgcn(kind: str, dataset: str, preset: str) -> dict:
     if preset in ("cpu", "cpu-residual"):
         # The paper's network; one pass predicts the protocol's whole second
         # (10 -> 25 with 35 DCT coefficients, as LearnTrajDep's long-term model).
+        # Measured at batch 32 on 2 cores: angles 5.2 steps/s, 27 k steps in
+        # about 87 minutes (5.5 H3.6M epochs; the paper's 50 epochs would take
+        # ~14 h); 3D (66 / 75 nodes) 2.7 steps/s, 14.5 k steps.
         model.update(output_frames=25, dct_coefficients=35)
+        steps = 27_000 if kind == "dgcn" else 14_500
         train.update(
-            batch_size=32, lr=1e-3, lr_decay=0.8, lr_decay_every=2_000, steps=16_000,
+            batch_size=32, lr=1e-3, lr_decay=0.9, lr_decay_every=steps // 11, steps=steps,
             validate_every=1_000, validation_windows=256,
         )  # fmt: skip
     if preset == "cpu-residual":
+        # width 192 puts the residual GCN within 3 % of the dense one's parameters
         model.update(dense=False, activation="tanh", width=192)
     return {"model": model, "train": train}
 

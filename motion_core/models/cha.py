@@ -45,20 +45,12 @@ numpy runtime can replay it from the state dict.
 
 from __future__ import annotations
 
-import numpy as np
 import torch
 from torch import nn
 
 from motion_core.skeleton import HALVES, Skeleton, get_skeleton
 
 NEGATIVE_SLOPE = 0.2
-
-
-def link_input_indices(skeleton: Skeleton) -> list[np.ndarray]:
-    """Per H1 node, the positions of its columns within ``skeleton.used_dims``."""
-    return [
-        np.searchsorted(skeleton.used_dims, skeleton.link_dims(link)) for link in skeleton.links
-    ]
 
 
 class ConvNode(nn.Module):
@@ -94,10 +86,11 @@ class ConvHierarchy(nn.Module):
         self.part_links = [list(skeleton.part_links[p]) for p in self.part_names]
         self.half_names = list(HALVES)
         self.half_parts = [[self.part_names.index(p) for p in HALVES[h]] for h in self.half_names]
-        for i, indices in enumerate(link_input_indices(skeleton)):
-            self.register_buffer(f"link_input_{i}", torch.as_tensor(indices, dtype=torch.long))
+        for i, indices in enumerate(skeleton.link_used_positions()):
+            index = torch.as_tensor(indices, dtype=torch.long)
+            self.register_buffer(f"link_input_{i}", index, persistent=False)  # from the skeleton
         self.h1 = nn.ModuleList(
-            ConvNode(len(idx), h1, kernel, dropout) for idx in link_input_indices(skeleton)
+            ConvNode(len(idx), h1, kernel, dropout) for idx in skeleton.link_used_positions()
         )
         self.h2 = nn.ModuleList(
             ConvNode(h1 * len(links), h2, kernel, dropout) for links in self.part_links

@@ -153,7 +153,7 @@ class DGCN(nn.Module):
         self.output_frames = output_frames
         self.dense = dense
         basis = torch.as_tensor(dct_matrix(length)[:dct_coefficients], dtype=torch.float32)
-        self.register_buffer("dct_basis", basis)  # (K, L)
+        self.register_buffer("dct_basis", basis, persistent=False)  # (K, L), from the config
         self.first = GraphLayer(dct_coefficients, width, nodes, activation, dropout)
         block_widths = [growth] * blocks if dense else [width] * blocks
         self.blocks = nn.ModuleList()
