@@ -158,15 +158,20 @@ class DetectedMapping:
     preset: str  # the preset whose names matched best
 
 
-def detect_mapping(bone_names: Iterable[str], skeleton: str) -> DetectedMapping:
-    """The preset that matches most of ``bone_names`` (required joints first) and the
-    mapping it gives. A bone whose name equals the preset's exactly wins a tie."""
+def detect_mapping(
+    bone_names: Iterable[str], skeleton: str, presets: Iterable[str] | None = None
+) -> DetectedMapping:
+    """The preset (of ``presets``, default all) that matches most of ``bone_names``
+    (required joints first) and the mapping it gives. A bone whose name equals the
+    preset's exactly wins a tie."""
     bone_names = list(bone_names)
     by_key: dict[tuple[str, str], list[str]] = {}
     for bone in bone_names:
         by_key.setdefault(name_key(bone), []).append(bone)
     best, best_score = DetectedMapping({}, ""), (-1, -1)
     for preset_name, preset in PRESETS[skeleton].items():
+        if presets is not None and preset_name not in presets:
+            continue
         joints = {}
         for joint, preset_bone in preset.items():
             candidates = by_key.get(name_key(preset_bone), []) if preset_bone else []

@@ -37,12 +37,13 @@ from dataclasses import dataclass
 import bpy
 import numpy as np
 
-from blender_addon import actions
-from blender_addon.mapping import mapping_for, validate_mapping
 from motion_core import retarget
 from motion_core.datasets import MODEL_FPS
 from motion_core.retarget import CanonicalMotion, RigBinding
 from motion_core.skeleton import Skeleton
+
+from . import actions
+from .mapping import mapping_for, validate_mapping
 
 _ROTATION_PATHS = {"QUATERNION": "rotation_quaternion", "AXIS_ANGLE": "rotation_axis_angle"}
 _LINEAR = bpy.types.Keyframe.bl_rna.properties["interpolation"].enum_items["LINEAR"].value

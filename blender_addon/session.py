@@ -22,7 +22,7 @@ from motion_core import runtime
 from motion_core.continuation import continue_motion
 from motion_core.kinematics import forward_kinematics
 from motion_core.retarget import CanonicalMotion
-from motion_core.root_motion import trajectory_to_rows
+from motion_core.root_motion import absolute_to_rows
 from motion_core.rotations import expmap_to_rotmat, rotmat_to_expmap
 from motion_core.skeleton import SKELETONS, get_skeleton
 
@@ -109,12 +109,10 @@ def _source_action(obj: bpy.types.Object) -> bpy.types.Action:
 
 def motion_to_rows(motion: CanonicalMotion, skeleton_name: str) -> tuple[np.ndarray, tuple]:
     """Canonical motion with an absolute root -> data-set rows (the root coded the
-    data set's way) and the first frame's root pose."""
-    skeleton = get_skeleton(skeleton_name)
-    frames = motion.frames.copy()
-    root_rotations = expmap_to_rotmat(motion.expmaps[:, 0]).swapaxes(-1, -2)  # column form
-    frames[:, :6] = trajectory_to_rows(motion.root_positions, root_rotations, skeleton)
-    return frames, (motion.root_positions[0], root_rotations[0])
+    data set's way) and the first frame's root pose (position mm, rotation)."""
+    rows = absolute_to_rows(motion.frames, get_skeleton(skeleton_name))
+    start_rotation = expmap_to_rotmat(motion.expmaps[0, 0]).T  # column form
+    return rows, (motion.root_positions[0], start_rotation)
 
 
 def rows_to_motion(

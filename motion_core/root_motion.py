@@ -95,3 +95,30 @@ def trajectory_to_rows(
     out[1:, 3:] = step
     out[0] = out[1]
     return out
+
+
+def rows_to_absolute(
+    rows: np.ndarray, skeleton: Skeleton, steps_per_row: int = SUBSAMPLE,
+    start_position: np.ndarray | None = None, start_rotation: np.ndarray | None = None,
+) -> np.ndarray:  # fmt: skip
+    """Data-set rows -> the same rows with the root absolute: columns 0-2 its position
+    (mm), 3-5 its orientation's exponential map (the data's form), as
+    :class:`motion_core.retarget.CanonicalMotion` holds motion. (T, W) -> (T, W)."""
+    positions, rotations = rows_to_trajectory(
+        rows, skeleton, steps_per_row, start_position, start_rotation
+    )
+    out = np.array(rows, dtype=np.float64)
+    out[:, :3] = positions
+    out[:, 3:6] = rotmat_to_expmap(rotations.swapaxes(-1, -2))
+    return out
+
+
+def absolute_to_rows(
+    frames: np.ndarray, skeleton: Skeleton, steps_per_row: int = SUBSAMPLE
+) -> np.ndarray:
+    """The inverse of :func:`rows_to_absolute` (its start is ``frames[0]``'s root). (T, W) -> (T, W)."""
+    frames = np.asarray(frames, dtype=np.float64)
+    rotations = expmap_to_rotmat(frames[:, 3:6]).swapaxes(-1, -2)
+    out = frames.copy()
+    out[:, :6] = trajectory_to_rows(frames[:, :3], rotations, skeleton, steps_per_row)
+    return out

@@ -8,6 +8,8 @@ bpy = pytest.importorskip("bpy")
 import blender_addon  # noqa: E402
 from blender_addon import actions, ghost, session  # noqa: E402
 from motion_core import datasets  # noqa: E402
+from motion_core.root_motion import rows_to_absolute  # noqa: E402
+from motion_core.skeleton import H36M  # noqa: E402
 from sample_rigs.rigs import build_rig, key_take  # noqa: E402
 
 CUT = 76  # scene frame; at 25 fps the take's first 3 s are history
@@ -30,7 +32,7 @@ def walking(data_root):
 
 def make_rig(scene, take):
     obj = build_rig("h36m", name="Walker")
-    key_take(obj, take, start_frame=1, action_name="walk")
+    key_take(obj, rows_to_absolute(take, H36M), start_frame=1, action_name="walk")
     bpy.context.view_layer.objects.active = obj
     obj.select_set(True)
     scene.frame_set(CUT)

@@ -53,3 +53,19 @@ def test_rows_and_trajectory_round_trip(skeleton, steps):
     np.testing.assert_allclose(back_r, rotations, atol=1e-10)
     if skeleton is CMU:
         np.testing.assert_allclose(rows[:, :3], positions / CMU_POSITION_SCALE)
+
+
+@pytest.mark.parametrize("skeleton", [H36M, CMU])
+def test_absolute_rows_round_trip(data_root, skeleton):
+    from motion_core.root_motion import absolute_to_rows, rows_to_absolute
+
+    take = (
+        datasets.h36m_take(5, "eating", 1)
+        if skeleton is H36M
+        else datasets.cmu_take("test", "soccer", 1)
+    )
+    rows = datasets.load_take(take, data_root)[:80]
+    absolute = rows_to_absolute(rows, skeleton)
+    np.testing.assert_array_equal(absolute[:, 6:], rows[:, 6:])
+    back = absolute_to_rows(absolute, skeleton)
+    np.testing.assert_allclose(back[1:], rows[1:], atol=1e-8)  # row 0's delta precedes the take
