@@ -21,7 +21,7 @@ $(VENV42)/.installed: pyproject.toml
 	touch $@
 
 demo: $(VENV)/.installed
-	$(PY) -m motion_core.demo
+	$(PY) -m blender_addon.demo
 
 test: $(VENV)/.installed $(VENV42)/.installed
 	$(VENV)/bin/ruff check .

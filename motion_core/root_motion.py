@@ -116,7 +116,7 @@ def rows_to_absolute(
 def absolute_to_rows(
     frames: np.ndarray, skeleton: Skeleton, steps_per_row: int = SUBSAMPLE
 ) -> np.ndarray:
-    """The inverse of :func:`rows_to_absolute` (its start is ``frames[0]``'s root). (T, W) -> (T, W)."""
+    """The inverse of :func:`rows_to_absolute`, starting from ``frames[0]``. (T, W) -> (T, W)."""
     frames = np.asarray(frames, dtype=np.float64)
     rotations = expmap_to_rotmat(frames[:, 3:6]).swapaxes(-1, -2)
     out = frames.copy()

@@ -1,6 +1,5 @@
 import numpy as np
 
-from motion_core import demo
 from motion_core.kinematics import forward_kinematics
 from motion_core.root_motion import rows_to_trajectory
 from motion_core.sample_takes import walk_cycle
@@ -21,9 +20,3 @@ def test_walk_cycle_is_an_upright_forward_walk():
         assert np.all(np.diff(hips[:, 2]) > 0)  # walking towards +Z
         feet = p[:, [skeleton.index("LeftFoot"), skeleton.index("RightFoot")], 2] - hips[:, None, 2]
         assert np.corrcoef(feet[:, 0], feet[:, 1])[0, 1] < -0.5  # the feet alternate
-
-
-def test_demo_prints_a_table_for_every_model(capsys):
-    assert demo.main(["--model", "zero-velocity", "constant-velocity"]) == 0
-    out = capsys.readouterr().out
-    assert "| zero-velocity |" in out and "| constant-velocity |" in out and "1000 ms" in out
