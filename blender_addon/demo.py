@@ -91,8 +91,8 @@ def main(argv: list[str] | None = None) -> int:
         cut = ["--cut", str(int(CUT_SECONDS * 25) + 1)]
     else:
         source, cut = args.take, ["--cut-fraction", "0.6"]
-    code = batch.main([str(source), "--out", str(args.out), "--model", model, "--horizon", "1.0", *cut]
-                      + (["--no-render"] if args.no_render else []))  # fmt: skip
+    batch_args = [str(source), "--out", str(args.out), "--model", model, "--horizon", "1.0", *cut]
+    code = batch.main(batch_args + (["--no-render"] if args.no_render else []))
     if code:
         print((args.out / "summary.md").read_text())
         return code
@@ -101,9 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"\n{source.name}: cut at frame {errors['cut_frame']}, 1 s predicted with {errors['model']}"
     )
-    print(
-        "Joint-position error (MPJPE, mm of the canonical skeleton) against the real continuation:\n"
-    )
+    print("Joint-position error (MPJPE, mm of the canonical skeleton) against the truth:\n")
     print(error_table(errors))
     print(f"\nOutputs in {result}: result.blend, errors.json, errors.svg"
           + ("" if args.no_render else ", comparison.mp4, strip.png")
