@@ -28,8 +28,10 @@ from motion_core.export import config_from_weights, export_model, torch_model_fr
 from motion_core.runtime.weights import load_weights
 from motion_core.skeleton import get_skeleton
 
-CASES = [("cha", "h36m", "cpu"), ("cha", "h36m", "paper"), ("dgcn", "h36m", "cpu"), ("dgcn", "h36m", "paper"),
-         ("cha", "cmu", "cpu"), ("dgcn", "cmu", "cpu")]  # fmt: skip
+CASES = [
+    ("cha", "h36m", "cpu"), ("cha", "h36m", "paper"), ("dgcn", "h36m", "cpu"),
+    ("dgcn", "h36m", "paper"), ("cha", "cmu", "cpu"), ("dgcn", "cmu", "cpu"),
+]  # fmt: skip
 
 
 def _stats(dataset: str) -> NormalizationStats:
@@ -48,48 +50,60 @@ def _time(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
+def _models(kind: str, dataset: str, preset: str, folder: Path):
+    """(label, numpy predictor, torch reference, torch model) for one case."""
+    shipped = f"{kind}-{dataset}"
+    if shipped in runtime.available() and preset == "cpu":
+        weights = load_weights(runtime.SHIPPED_WEIGHTS / f"{shipped}.npz")
+        model, cfg = torch_model_from_weights(weights), config_from_weights(weights)
+        stats = NormalizationStats(weights.mean, weights.std, weights.used_dims)
+        predictor, label = runtime.from_weights(weights), f"{shipped} (shipped)"
+    else:
+        cfg = models.config(kind, dataset, preset)
+        torch.manual_seed(0)
+        model, stats = models.build_model(cfg).eval(), _stats(dataset)
+        path = export_model(cfg, model.state_dict(), stats, folder / f"{kind}.npz", shipped)
+        predictor, label = runtime.load(path), f"{kind}-{dataset} {preset}"
+    return label, predictor, models.TorchPredictor(model, cfg, stats), model
+
+
+def _macs(kind: str, model, dataset: str) -> int:
+    if kind == "cha":
+        x = torch.zeros(1, 50, len(get_skeleton(dataset).used_dims))
+        return count_macs(model, lambda: model(x, 25))
+    passes = -(-25 // model.output_frames)
+    x = torch.zeros(1, model.input_frames, model.nodes)
+    return count_macs(model, lambda: [model.predict(x) for _ in range(passes)])
+
+
+def measure(kind: str, dataset: str, preset: str, folder: Path, repeats: int) -> str:
+    label, predictor, reference, model = _models(kind, dataset, preset, folder)
+    observed = np.random.default_rng(0).normal(
+        scale=0.1, size=(1, 50, get_skeleton(dataset).frame_width)
+    )
+    with torch.no_grad():
+        numpy_s = _time(lambda: predictor.predict(observed, 25), repeats)
+        torch_s = _time(lambda: reference.predict(observed, 25), repeats)
+    macs = _macs(kind, model, dataset)
+    return (
+        f"{label:<22} {macs / 1e6:7.0f}M {numpy_s * 1e3:9.2f} {torch_s * 1e3:9.2f} "
+        f"{numpy_s / torch_s:6.2f} {2 * macs / numpy_s / 1e9:14.1f}"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--repeats", type=int, default=30)
     parser.add_argument("--threads", type=int, default=2)
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    rng = np.random.default_rng(0)
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads; numpy {np.__version__}")
     print(
         f"{'model':<22} {'MACs':>8} {'numpy ms':>9} {'torch ms':>9} {'ratio':>6} {'numpy GFLOP/s':>14}"
     )
     with tempfile.TemporaryDirectory() as folder:
-        for kind, dataset, preset in CASES:
-            cfg = models.config(kind, dataset, preset)
-            shipped = f"{kind}-{dataset}"
-            if shipped in runtime.available() and preset == "cpu":
-                weights = load_weights(runtime.SHIPPED_WEIGHTS / f"{shipped}.npz")
-                model = torch_model_from_weights(weights)
-                stats = NormalizationStats(weights.mean, weights.std, weights.used_dims)
-                predictor, label = runtime.from_weights(weights), f"{shipped} (shipped)"
-                cfg = config_from_weights(weights)
-            else:
-                torch.manual_seed(0)
-                model, stats = models.build_model(cfg).eval(), _stats(dataset)
-                path = export_model(
-                    cfg, model.state_dict(), stats, Path(folder) / f"{kind}.npz", shipped
-                )
-                predictor, label = runtime.load(path), f"{kind}-{dataset} {preset}"
-            reference = models.TorchPredictor(model, cfg, stats)
-            observed = rng.normal(scale=0.1, size=(1, 50, get_skeleton(dataset).frame_width))
-            with torch.no_grad():
-                numpy_s = _time(lambda: predictor.predict(observed, 25), args.repeats)
-                torch_s = _time(lambda: reference.predict(observed, 25), args.repeats)
-            if kind == "cha":
-                x = torch.zeros(1, 50, len(get_skeleton(dataset).used_dims))
-                macs = count_macs(model, lambda: model(x, 25))
-            else:
-                passes = -(-25 // model.output_frames)
-                x = torch.zeros(1, model.input_frames, model.nodes)
-                macs = count_macs(model, lambda: [model.predict(x) for _ in range(passes)])
-            print(f"{label:<22} {macs / 1e6:7.0f}M {numpy_s * 1e3:9.2f} {torch_s * 1e3:9.2f} "
-                  f"{numpy_s / torch_s:6.2f} {2 * macs / numpy_s / 1e9:14.1f}")  # fmt: skip
+        for case in CASES:
+            print(measure(*case, Path(folder), args.repeats))
 
 
 if __name__ == "__main__":
