@@ -99,7 +99,7 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads; numpy {np.__version__}")
     print(
-        f"{'model':<22} {'MACs':>8} {'numpy ms':>9} {'torch ms':>9} {'ratio':>6} {'numpy GFLOP/s':>14}"
+    print(f"{'model':<22} {'MACs':>8} {'numpy ms':>9} {'torch ms':>9} {'ratio':>6} GFLOP/s")
     )
     with tempfile.TemporaryDirectory() as folder:
         for case in CASES:
