@@ -98,9 +98,7 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads; numpy {np.__version__}")
-    print(
     print(f"{'model':<22} {'MACs':>8} {'numpy ms':>9} {'torch ms':>9} {'ratio':>6} GFLOP/s")
-    )
     with tempfile.TemporaryDirectory() as folder:
         for case in CASES:
             print(measure(*case, Path(folder), args.repeats))
