@@ -49,12 +49,10 @@ def main() -> None:
         start = time.perf_counter()
         assert bpy.ops.motion.continue_motion() == {"FINISHED"}
         runs.append(time.perf_counter() - start)
-    print(
-        f"Continue Motion, {len(obj.pose.bones)} bones, 30 fps, 2 s history -> 1 s with {args.model}"
-    )
-    print(
-        f"first run {runs[0]:.3f} s; warm median {statistics.median(runs[1:]):.3f} s over {args.repeats}"
-    )
+    bones = len(obj.pose.bones)
+    print(f"Continue Motion, {bones} bones, 30 fps, 2 s history -> 1 s with {args.model}")
+    warm = statistics.median(runs[1:])
+    print(f"first run {runs[0]:.3f} s; warm median {warm:.3f} s over {args.repeats}")
 
 
 if __name__ == "__main__":
