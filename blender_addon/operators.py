@@ -13,8 +13,31 @@ def _targets(context) -> list[bpy.types.Object]:
     return chosen
 
 
+def _settings_args(context) -> tuple:
+    settings = context.scene.motion_continuation
+    scene = context.scene
+    return (
+        settings.model, settings.cut(scene), settings.horizon_seconds(scene),
+        settings.root_motion, settings.blend_frames, settings.skeleton, settings.pad_history,
+    )  # fmt: skip
+
+
+def _report_result(operator, result) -> None:
+    for warning in result.warnings:
+        operator.report({"WARNING"}, warning)
+    error = (
+        f"; error vs. the take {result.mean_error_mm:.0f} mm "
+        f"({result.error_scene.mean():.3f} scene units) over {len(result.error_mm)} frames"
+        if result.error_mm is not None
+        else ""
+    )
+    keyed = f"{len(result.frames)} frames predicted with {result.model}"
+    operator.report({"INFO"}, f"{result.action.name}: {keyed}{error}")
+
+
 class MOTION_OT_continue_motion(bpy.types.Operator):
-    """Predict how the take goes on after the cut, into a new action (the original is kept)"""
+    """Predict how the take goes on after the cut, into a new action (the original is kept).
+    Predictions past 1 s run pass by pass and stop with Esc"""
 
     bl_idname = "motion.continue_motion"
     bl_label = "Continue Motion"
@@ -25,56 +48,87 @@ class MOTION_OT_continue_motion(bpy.types.Operator):
         return bool(_targets(context))
 
     def execute(self, context):
-        settings = context.scene.motion_continuation
         targets = _targets(context)
         if not targets:
             self.report({"ERROR"}, "select an armature (the character's skeleton) to continue")
             return {"CANCELLED"}
         wm = context.window_manager
         wm.progress_begin(0.0, 1.0)
-        results = []
         try:
             for i, obj in enumerate(targets):
 
                 def progress(fraction, text, i=i, obj=obj):
                     wm.progress_update((i + fraction) / len(targets))
-                    if context.workspace is not None:
-                        context.workspace.status_text_set(f"Continue Motion: {obj.name}: {text}")
+                    _status(context, f"Continue Motion: {obj.name}: {text}")
 
                 try:
-                    results.append(
-                        session.continue_armature(
-                            obj,
-                            context.scene,
-                            settings.model,
-                            settings.cut(context.scene),
-                            settings.horizon_seconds(context.scene),
-                            settings.root_motion,
-                            settings.blend_frames,
-                            settings.skeleton,
-                            settings.pad_history,
-                            progress,
-                        )  # fmt: skip
+                    result = session.continue_armature(
+                        obj, context.scene, *_settings_args(context), progress=progress
                     )
                 except session.ContinuationError as error:
                     self.report({"ERROR"}, f"{obj.name}: {error}")
                     return {"CANCELLED"}
+                _report_result(self, result)
         finally:
             wm.progress_end()
-            if context.workspace is not None:
-                context.workspace.status_text_set(None)
-        for result in results:
-            for warning in result.warnings:
-                self.report({"WARNING"}, warning)
-            error = (
-                f"; error vs. the take {result.mean_error_mm:.0f} mm "
-                f"({result.error_scene.mean():.3f} scene units) over {len(result.error_mm)} frames"
-                if result.error_mm is not None
-                else ""
-            )
-            keyed = f"{len(result.frames)} frames predicted with {result.model}"
-            self.report({"INFO"}, f"{result.action.name}: {keyed}{error}")
+            _status(context, None)
         return {"FINISHED"}
+
+    # ---- long horizons: pass by pass, Esc cancels before anything is written ----
+    def invoke(self, context, event):
+        if (
+            context.window is None
+            or context.scene.motion_continuation.horizon_seconds(context.scene) <= 1.0
+        ):
+            return self.execute(context)
+        self._queue = _targets(context)
+        self._plan = self._steps = None
+        wm = context.window_manager
+        self._timer = wm.event_timer_add(0.01, window=context.window)
+        wm.modal_handler_add(self)
+        wm.progress_begin(0.0, 1.0)
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        if event.type == "ESC":
+            self._finish(context)
+            self.report({"WARNING"}, "Continue Motion cancelled: nothing was changed")
+            return {"CANCELLED"}
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}
+        try:
+            if self._steps is None:
+                if not self._queue:
+                    self._finish(context)
+                    return {"FINISHED"}
+                obj = self._queue.pop(0)
+                self._plan = session.prepare(obj, context.scene, *_settings_args(context))
+                self._steps = session.predict_steps(self._plan)
+            try:
+                done = next(self._steps)
+                context.window_manager.progress_update(done)
+                _status(
+                    context, f"Continue Motion: {self._plan.obj.name}: {done:.0%} (Esc cancels)"
+                )
+            except StopIteration as finished:
+                _report_result(self, session.commit(self._plan, finished.value))
+                self._steps = None
+        except session.ContinuationError as error:
+            self._finish(context)
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        return {"RUNNING_MODAL"}
+
+    def _finish(self, context):
+        wm = context.window_manager
+        wm.event_timer_remove(self._timer)
+        wm.progress_end()
+        _status(context, None)
+
+
+def _status(context, text) -> None:
+    if context.workspace is not None:
+        context.workspace.status_text_set(text)
 
 
 class MOTION_OT_apply_continuation(bpy.types.Operator):

@@ -19,7 +19,7 @@ import bpy
 import numpy as np
 
 from motion_core import runtime
-from motion_core.continuation import continue_motion
+from motion_core.continuation import continue_motion_steps, run_steps
 from motion_core.kinematics import forward_kinematics
 from motion_core.retarget import CanonicalMotion
 from motion_core.root_motion import absolute_to_rows
@@ -131,22 +131,39 @@ def _check_finite(obj, motion: CanonicalMotion) -> None:
         )
 
 
-def continue_armature(
+@dataclass
+class Plan:
+    """Everything a continuation needs, gathered and checked; nothing written yet."""
+
+    obj: bpy.types.Object
+    scene: bpy.types.Scene
+    source: bpy.types.Action
+    predictor: runtime.Predictor
+    binding: object
+    motion: CanonicalMotion  # the 25 Hz history, absolute root
+    rows: np.ndarray  # the same as data-set rows
+    start: tuple  # the history's first root pose
+    cut_frame: int
+    horizon: int  # 25 Hz frames
+    root_motion: str
+    blend_frames: int
+    warnings: list[str]
+
+
+def prepare(
     obj: bpy.types.Object, scene: bpy.types.Scene, model: str, cut_frame: int,
     horizon_seconds: float, root_motion: str = "continue", blend_frames: int = 3,
-    skeleton: str = "AUTO", pad_history: bool = False, progress=None,
-) -> Result:  # fmt: skip
-    """Continue ``obj``'s take after ``cut_frame``; see the module docstring."""
-    report = progress or (lambda fraction, text: None)
+    skeleton: str = "AUTO", pad_history: bool = False,
+) -> Plan:  # fmt: skip
+    """Check the input and read the history; raises :class:`ContinuationError`."""
     if obj is None or obj.type != "ARMATURE":
         raise ContinuationError("select an armature (the character's skeleton) to continue")
     source = _source_action(obj)
     skeleton_name = choose_skeleton(obj, skeleton)
     predictor = resolve_model(model, skeleton_name, preferences.extra_weights_folders())
     fps = rig.scene_fps(scene)
-    start_frame, end_frame = actions.frame_range(source)
+    start_frame = actions.frame_range(source)[0]
     history_count = int(round(HISTORY_SECONDS * 25))
-    horizon = max(1, int(round(horizon_seconds * 25)))
     warnings = []
     available = int(np.floor((cut_frame - start_frame) * 25 / fps)) + 1
     needed = max(predictor.min_history, 2)
@@ -159,62 +176,99 @@ def continue_armature(
         warnings.append(f"history padded: only {max(available, 0) / 25:.2f} s before the cut")
     if horizon_seconds > 1.0 + 1e-6:
         warnings.append("past about 1 s, predictions lose quality")
-    report(0.1, "binding the rig")
     try:
         binding = rig.bind(obj, get_skeleton(skeleton_name))
     except (mapping.MappingError, ValueError) as error:
         raise ContinuationError(str(error)) from None
-    report(0.2, "reading the take")
     # Sample only inside the take; repeat its first pose where history is short.
     instants = cut_frame - (np.arange(history_count)[::-1] * fps / 25.0)
     motion = rig.read_motion(obj, binding, np.maximum(instants, start_frame), scene)
     _check_finite(obj, motion)
     rows, start = motion_to_rows(motion, skeleton_name)
-    observed_root_rotations = expmap_to_rotmat(motion.expmaps[:, 0]).swapaxes(-1, -2)
-    report(0.4, f"predicting {horizon / 25:.2f} s with {predictor.name}")
-    result = continue_motion(rows, predictor, horizon, blend_frames, root_motion, start)
-    predicted = rows_to_motion(
-        np.concatenate([rows[-1:], result.frames]),
-        np.concatenate([motion.root_positions[-1:], result.root_positions]),
-        np.concatenate([observed_root_rotations[-1:], result.root_rotations]),
-    )  # fmt: skip
-    report(0.6, "writing keys")
-    keyed = rig.write_motion(
-        obj, binding, predicted, cut_frame, f"{source.name}{SUFFIX}.keys", scene
+    horizon = max(1, int(round(horizon_seconds * 25)))
+    return Plan(obj, scene, source, predictor, binding, motion, rows, start, int(cut_frame),
+                horizon, root_motion, blend_frames, warnings)  # fmt: skip
+
+
+def predict_steps(plan: Plan):
+    """Predict pass by pass: yields the fraction done, returns the Continuation."""
+    return continue_motion_steps(
+        plan.rows, plan.predictor, plan.horizon, plan.blend_frames, plan.root_motion, plan.start
     )
+
+
+def commit(plan: Plan, result) -> Result:
+    """Key the prediction into ``<take>.continued``, assign it, add the ghost and measure
+    the error. On any failure the scene is put back as it was and the error re-raised."""
+    obj, scene, source, cut_frame = plan.obj, plan.scene, plan.source, plan.cut_frame
+    observed_root_rotations = expmap_to_rotmat(plan.motion.expmaps[-1:, 0]).swapaxes(-1, -2)
+    predicted = rows_to_motion(
+        np.concatenate([plan.rows[-1:], result.frames]),
+        np.concatenate([plan.motion.root_positions[-1:], result.root_positions]),
+        np.concatenate([observed_root_rotations, result.root_rotations]),
+    )  # fmt: skip
     name = f"{source.name}{SUFFIX}"
     stale = bpy.data.actions.get(name)
-    continued = source.copy()
-    actions.merge_after_cut(continued, keyed, cut_frame, obj)
-    bpy.data.actions.remove(keyed)
-    if stale is not None and stale != source:
+    previous = obj.animation_data.action
+    made = []
+    try:
+        keyed = rig.write_motion(obj, plan.binding, predicted, cut_frame, f"{name}.keys", scene)
+        made.append(keyed)
+        continued = source.copy()
+        made.append(continued)
+        actions.merge_after_cut(continued, keyed, cut_frame, obj)
+        bpy.data.actions.remove(keyed)
+        made.remove(keyed)
+        actions.assign(obj, continued)
+        fps = rig.scene_fps(scene)
+        end_frame = actions.frame_range(source)[1]
+        last_key = int(np.floor(cut_frame + plan.horizon * fps / 25 + 1e-6))
+        out = Result(continued, plan.predictor.name, plan.binding.skeleton.name, cut_frame,
+                     np.arange(cut_frame + 1, last_key + 1), warnings=plan.warnings)  # fmt: skip
+        truth_instants = cut_frame + np.arange(1, plan.horizon + 1) * fps / 25.0
+        truth_instants = truth_instants[truth_instants <= end_frame + 1e-6]
+        if len(truth_instants):
+            ghost.ensure_ghost(obj, source, scene)
+            out.error_mm, out.error_scene = measure_error(
+                obj, plan.binding, truth_instants, source, scene
+            )
+        else:
+            ghost.remove_ghost(obj)
+    except Exception:
+        actions.assign(obj, previous)
+        for action in made:
+            bpy.data.actions.remove(action)
+        raise
+    # Past the last check: replace the previous result for good.
+    if stale is not None and stale not in (source, continued):
         bpy.data.actions.remove(stale)
     continued.name = name
     continued.use_fake_user = False
     source.use_fake_user = True  # kept in the file while the result is assigned
-    actions.assign(obj, continued)
-    last_key = int(np.floor(cut_frame + horizon * fps / 25 + 1e-6))
-    key_frames = np.arange(int(cut_frame) + 1, last_key + 1)
-    out = Result(continued, predictor.name, skeleton_name, cut_frame, key_frames, warnings=warnings)
-    if end_frame > cut_frame + fps / 25:
-        report(0.8, "comparing with the take's continuation")
-        ghost.ensure_ghost(obj, source, scene)
-        truth_instants = cut_frame + np.arange(1, horizon + 1) * fps / 25.0
-        truth_instants = truth_instants[truth_instants <= end_frame + 1e-6]
-        if len(truth_instants):
-            out.error_mm, out.error_scene = measure_error(
-                obj, binding, truth_instants, source, scene
-            )
-    else:
-        ghost.remove_ghost(obj)
     obj[RESULT] = {
-        "action": continued.name, "original": source.name, "model": predictor.name,
-        "skeleton": skeleton_name, "cut_frame": int(cut_frame),
+        "action": continued.name, "original": source.name, "model": out.model,
+        "skeleton": out.skeleton, "cut_frame": int(cut_frame),
         "error_mm": [] if out.error_mm is None else [float(e) for e in out.error_mm],
         "error_scene": [] if out.error_scene is None else [float(e) for e in out.error_scene],
     }  # fmt: skip
-    report(1.0, "done")
     return out
+
+
+def continue_armature(
+    obj: bpy.types.Object, scene: bpy.types.Scene, model: str, cut_frame: int,
+    horizon_seconds: float, root_motion: str = "continue", blend_frames: int = 3,
+    skeleton: str = "AUTO", pad_history: bool = False, progress=None,
+) -> Result:  # fmt: skip
+    """Continue ``obj``'s take after ``cut_frame`` in one go (see the module docstring);
+    ``progress(fraction, text)`` is called as it goes."""
+    report = progress or (lambda fraction, text: None)
+    report(0.05, "reading the take")
+    plan = prepare(obj, scene, model, cut_frame, horizon_seconds, root_motion, blend_frames,
+                   skeleton, pad_history)  # fmt: skip
+    label = f"predicting {plan.horizon / 25:.2f} s with {plan.predictor.name}"
+    result = run_steps(predict_steps(plan), lambda done: report(0.2 + 0.5 * done, label))
+    report(0.8, "writing keys and comparing with the take")
+    return commit(plan, result)
 
 
 def measure_error(

@@ -124,21 +124,31 @@ class Continuation:
     skeleton: Skeleton
 
 
-def continue_motion(
+def predict_in_chunks(predictor, observed: np.ndarray, horizon: int):
+    """Yield the prediction as it grows, one native pass (or 1 s) at a time, so a
+    caller can report progress or stop between passes; the frames are the same as
+    one ``predictor.predict(observed, horizon)`` call. (T, W) -> yields (h, W)."""
+    chunk = predictor.native_horizon or horizon
+    frames = observed
+    while len(frames) < len(observed) + horizon:
+        step = min(chunk, len(observed) + horizon - len(frames))
+        frames = np.concatenate([frames, predictor.predict(frames, step)])
+        yield frames[len(observed) :]
+
+
+def continue_motion_steps(
     observed: np.ndarray, predictor, horizon: int, blend_frames: int = 3, root: str = "continue",
     start: tuple[np.ndarray, np.ndarray] | None = None,
-) -> Continuation:  # fmt: skip
-    """Predict ``horizon`` 25 Hz frames after ``observed`` (T, W) data-set rows.
-
-    ``start`` is the observed take's first root pose (position mm, rotation), which
-    H3.6M's delta-coded rows need to be placed in the world (default: origin).
-    """
+):  # fmt: skip
+    """:func:`continue_motion` as a generator: yields the fraction of the horizon
+    predicted after each pass, and returns the :class:`Continuation`."""
     observed = np.asarray(observed, dtype=np.float64)
     skeleton = skeleton_for_width(observed.shape[-1])
     if getattr(predictor, "output", "expmap") != "expmap":
         raise ValueError(f"{predictor.name} predicts joint positions: pick an angle model")
-    predicted = np.asarray(predictor.predict(observed, horizon), dtype=np.float64)
-    predicted = blend_seam(observed, predicted, blend_frames)
+    for predicted in predict_in_chunks(predictor, observed, horizon):
+        yield len(predicted) / horizon
+    predicted = blend_seam(observed, np.asarray(predicted, dtype=np.float64), blend_frames)
     start_position, start_rotation = start if start is not None else (None, None)
     obs_trajectory = rows_to_trajectory(observed, skeleton, start_position=start_position,
                                         start_rotation=start_rotation)  # fmt: skip
@@ -156,6 +166,29 @@ def continue_motion(
     )  # fmt: skip
     predicted[:, :6] = both[1:]
     return Continuation(predicted, positions, rotations, predictor.name, skeleton)
+
+
+def continue_motion(
+    observed: np.ndarray, predictor, horizon: int, blend_frames: int = 3, root: str = "continue",
+    start: tuple[np.ndarray, np.ndarray] | None = None,
+) -> Continuation:  # fmt: skip
+    """Predict ``horizon`` 25 Hz frames after ``observed`` (T, W) data-set rows.
+
+    ``start`` is the observed take's first root pose (position mm, rotation), which
+    H3.6M's delta-coded rows need to be placed in the world (default: origin).
+    """
+    return run_steps(continue_motion_steps(observed, predictor, horizon, blend_frames, root, start))
+
+
+def run_steps(steps, progress=None):
+    """Drain a step generator (calling ``progress(value)`` on each yield); -> its result."""
+    while True:
+        try:
+            value = next(steps)
+        except StopIteration as done:
+            return done.value
+        if progress is not None:
+            progress(value)
 
 
 def error_per_frame(predicted: np.ndarray, truth: np.ndarray) -> np.ndarray:

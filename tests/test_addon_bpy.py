@@ -176,3 +176,63 @@ def test_bad_input_is_refused_and_changes_nothing(scene, walking, tmp_path, prob
         with pytest.raises(RuntimeError, match=expected):
             run_operator(scene, "constant-velocity")
         assert scene_state(obj) == before
+
+
+def test_every_operator_is_undoable_and_headless_undo_is_checked_where_it_exists(scene, walking):
+    from blender_addon import operators
+
+    for cls in operators.CLASSES:
+        assert {"REGISTER", "UNDO"} <= set(cls.bl_options), cls.__name__
+    if not bpy.ops.ed.undo.poll():
+        pytest.skip(
+            "the bpy module runs without a window, so ed.undo cannot run headless; the UNDO "
+            "flags are checked above and Discard's restore is tested separately"
+        )
+    obj = make_rig(scene, walking)
+    original = obj.animation_data.action
+    run_operator(scene)
+    bpy.ops.ed.undo()
+    assert obj.animation_data.action == original and ghost.ghost_of(obj) is None
+
+
+def test_a_cancelled_long_prediction_changes_nothing(scene, walking):
+    obj = make_rig(scene, walking)
+    before = scene_state(obj)
+    plan = session.prepare(obj, scene, "constant-velocity", CUT, 3.0)
+    assert any("1 s" in w for w in plan.warnings)
+    steps = session.predict_steps(plan)
+    assert 0 < next(steps) <= 1.0  # the first pass ran; Esc now abandons the rest
+    del steps
+    assert scene_state(obj) == before
+
+
+def test_long_horizons_key_every_frame_to_the_end(scene, walking):
+    obj = make_rig(scene, walking)
+    result = session.continue_armature(obj, scene, "constant-velocity", CUT, 2.0)
+    assert result.frames[-1] == CUT + 50 and len(result.error_mm) == 50
+    curve = actions.fcurves_of(result.action, obj).find(
+        'pose.bones["RightLeg"].rotation_quaternion', index=1
+    )
+    assert set(range(CUT + 1, CUT + 51)) <= set(
+        np.round(actions.read_keys(curve)["co"][:, 0]).astype(int)
+    )
+
+
+def test_the_shipped_model_beats_zero_velocity_at_400_ms_on_8_s5_windows(scene, data_root):
+    from motion_core import protocol, runtime
+
+    if "dgcn-h36m" not in runtime.available():
+        pytest.skip("no shipped dgcn-h36m weights in motion_core/weights yet")
+    windows = protocol.standard_windows("h36m", "walking", data_root)
+    errors = {"dgcn": [], "zero-velocity": []}
+    for observed, future in zip(windows.observed, windows.future, strict=True):
+        take = np.concatenate([observed, future])
+        for model in errors:
+            bpy.ops.wm.read_factory_settings(use_empty=True)
+            scene = bpy.context.scene
+            scene.render.fps = 25
+            obj = build_rig("h36m", name="Walker")
+            key_take(obj, rows_to_absolute(take, H36M), start_frame=1, action_name="walk")
+            result = session.continue_armature(obj, scene, model, 50, 1.0)
+            errors[model].append(result.error_mm[9])  # 400 ms
+    assert np.mean(errors["dgcn"]) < np.mean(errors["zero-velocity"])
