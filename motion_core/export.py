@@ -59,6 +59,11 @@ def torch_model_from_weights(weights: Weights):
 
 
 def main(argv: list[str] | None = None) -> int:
+    import os
+    import platform
+
+    import torch
+
     from motion_core.train import load_checkpoint, stats_from_tensors
 
     parser = argparse.ArgumentParser(
@@ -71,6 +76,7 @@ def main(argv: list[str] | None = None) -> int:
     model, checkpoint = load_checkpoint(args.checkpoint)
     out = Path(args.out)
     extra = {
+        "machine": f"{platform.machine()}, {os.cpu_count()} CPU cores, torch {torch.__version__}",
         "steps": int(checkpoint["step"]),
         "wall_seconds": float(checkpoint["wall_seconds"]),
         "validation_metric": checkpoint["validation_metric"],

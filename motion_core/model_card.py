@@ -1,0 +1,178 @@
+"""Write a shipped model's card from measurements, never by hand.
+
+    python -m motion_core.model_card WEIGHTS [--curve RUN/curve.csv] [--out CARD.md]
+
+The card evaluates the weights on the standard protocol (8 windows, every
+evaluable action: Euler angles, and MPJPE for H3.6M) beside zero-velocity and
+the thesis's figures for the same actions, and records the data, the split
+and its missing files, the configuration, the steps, wall time and machine
+(from the weights file, which the exporter filled from the checkpoint), the
+learning curve, and the licence.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from motion_core import baselines, datasets, protocol, runtime, thesis_results
+from motion_core.runtime.weights import load_weights
+
+LICENCES = {
+    "h36m": "Trained on Human3.6M, which its authors license for non-commercial academic "
+    "research only: these weights carry that restriction.",
+    "cmu": "Trained on the CMU Graphics Lab Motion Capture Database, which may be used freely "
+    "(the data itself may not be resold).",
+}
+
+
+def _table(rows: dict[str, dict[str, float]], horizons: list[str], decimals: int) -> list[str]:
+    lines = [
+        "| | " + " | ".join(f"{h} ms" for h in horizons) + " |",
+        "|---|" + "---|" * len(horizons),
+    ]
+    for label, values in rows.items():
+        cells = [f"{values[h]:.{decimals}f}" if h in values else "–" for h in horizons]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def compare(
+    model: dict, zero: dict, thesis: dict[str, dict[str, float]]
+) -> dict[str, dict[str, float]]:
+    """Averages over the actions both the model and the thesis report, per horizon."""
+    actions = [a for a in model["actions"] if a in thesis]
+    horizons = [str(h) for h in model["horizons_ms"]]
+    rows = {
+        "this model": {
+            h: np.mean([model["actions"][a][h] for a in model["actions"]]) for h in horizons
+        },
+        "zero-velocity": {
+            h: np.mean([zero["actions"][a][h] for a in zero["actions"]]) for h in horizons
+        },
+    }
+    if actions:
+        rows[f"this model, the thesis's {len(actions)} actions"] = {
+            h: np.mean([model["actions"][a][h] for a in actions]) for h in horizons
+        }
+        rows["thesis, same actions"] = {
+            h: np.mean([thesis[a][h] for a in actions])
+            for h in horizons
+            if all(h in thesis[a] for a in actions)
+        }
+    return rows
+
+
+def metric_section(predictor, weights, metric: str, data_root: Path) -> list[str]:
+    dataset = weights.skeleton
+    kind = weights.meta["extra"].get("kind", weights.model)
+    model = protocol.evaluate(
+        predictor.predict, dataset, metric, data_root, model_name=weights.name
+    )
+    zero = protocol.evaluate(
+        baselines.zero_velocity, dataset, metric, data_root, model_name="zero-velocity"
+    )
+    thesis = thesis_results.published(kind, dataset, metric)
+    decimals = 1 if metric == "mpjpe" else 2
+    horizons = [str(h) for h in model["horizons_ms"]]
+    unit = "mm, MPJPE" if metric == "mpjpe" else "rad, Euler angles"
+    lines = [f"### {dataset} {metric} ({unit}), 8 windows", "", "Averages:", ""]
+    lines += _table(compare(model, zero, thesis), horizons, decimals)
+    lines += ["", "Per action (this model / zero-velocity / thesis):", ""]
+    per_action = {}
+    for action, values in model["actions"].items():
+        per_action[action] = values
+        per_action[f"{action} zero-vel."] = zero["actions"][action]
+        if action in thesis:
+            per_action[f"{action} thesis"] = thesis[action]
+    lines += _table(per_action, horizons, decimals)
+    if model["not_evaluated"]:
+        lines += [
+            "",
+            "Not evaluated: " + "; ".join(f"{a} ({r})" for a, r in model["not_evaluated"].items()),
+        ]
+    return lines + [""]
+
+
+def curve_section(curve: Path | None) -> list[str]:
+    if curve is None or not curve.is_file():
+        return []
+    with open(curve) as handle:
+        rows = [r for r in csv.DictReader(handle) if r["validation_error"]]
+    step = max(1, len(rows) // 12)
+    lines = [
+        "## Learning curve (validation error on held-out training windows)",
+        "",
+        "| step | wall time (min) | train loss | validation error |",
+        "|---|---|---|---|",
+    ]
+    for r in rows[::step] + ([rows[-1]] if rows and (len(rows) - 1) % step else []):
+        lines.append(f"| {r['step']} | {float(r['wall_seconds']) / 60:.1f} | {r['train_loss']} | "
+                     f"{float(r['validation_error']):.4f} |")  # fmt: skip
+    return lines + [""]
+
+
+def card(weights_path: Path, curve: Path | None, data_root: Path) -> str:
+    weights = load_weights(weights_path)
+    predictor = runtime.from_weights(weights)
+    extra = weights.meta["extra"]
+    dataset = weights.skeleton
+    missing = [
+        str(t)
+        for split in ("train", "test")
+        for t in datasets.missing_files(data_root, dataset, split)
+    ]
+    train = extra.get("train", {})
+    lines = [
+        f"# Model card: {weights.name}",
+        "",
+        f"- Model: {extra.get('kind', weights.model)} ({extra.get('space', '')} space), preset "
+        f"`{extra.get('preset')}`, {weights.meta['input_frames']} observed frames -> "
+        f"{weights.meta['output_frames']} per pass, 25 Hz.",
+        f"- Data: {dataset}, the standard split ("
+        + ("train S1 S6 S7 S8 S9 S11, test S5" if dataset == "h36m" else "train / test folders")
+        + "); the last 10 % of every training take is held out for validation. Files missing "
+        f"from the data copy and therefore not used: {', '.join(missing) or 'none'}.",
+        f"- Training: {extra.get('steps', '?')} steps, "
+        f"{float(extra.get('wall_seconds', 0)) / 60:.0f} min wall time on "
+        f"{extra.get('machine', 'an unrecorded machine')}; best validation "
+        f"{extra.get('best_validation', float('nan')):.4f} ({extra.get('validation_metric', '')}).",
+        f"- Configuration: `{json.dumps(weights.config, sort_keys=True)}`",
+        f"- Optimisation: `{json.dumps(train, sort_keys=True)}`",
+        f"- Licence: {LICENCES[dataset]}",
+        "",
+        "## Results on the standard protocol",
+        "",
+    ]
+    metrics = (
+        ["mpjpe"] if weights.space == "3d" else ["euler"] + (["mpjpe"] if dataset == "h36m" else [])
+    )
+    for metric in metrics:
+        lines += metric_section(predictor, weights, metric, data_root)
+    lines += curve_section(curve)
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m motion_core.model_card", description=__doc__.split("\n")[0]
+    )
+    parser.add_argument("weights", type=Path)
+    parser.add_argument("--curve", type=Path, help="the run's curve.csv")
+    parser.add_argument("--out", type=Path, help="default: beside the weights, NAME.md")
+    parser.add_argument("--data")
+    args = parser.parse_args(argv)
+    text = card(args.weights, args.curve, datasets.resolve_data_root(args.data))
+    out = args.out or args.weights.with_suffix(".md")
+    out.write_text(text)
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
