@@ -13,6 +13,8 @@ import argparse
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from motion_core.models import build_model, input_frames, output_frames, space
 from motion_core.runtime.weights import Weights, save_weights
 
@@ -20,8 +22,9 @@ RUNTIME_KIND = {"cha": "cha", "dgcn": "dgcn", "dgcn3d": "dgcn"}
 
 
 def export_model(
-    cfg: dict, state_dict: dict, stats, path: str | Path, name: str, extra: dict | None = None
-) -> Path:
+    cfg: dict, state_dict: dict, stats, path: str | Path, name: str, extra: dict | None = None,
+    param_dtype=np.float32,
+) -> Path:  # fmt: skip
     """A model configuration (``motion_core.models.config``), its state dict and the
     normalisation statistics -> a weights file at ``path``."""
     params = {
@@ -35,6 +38,7 @@ def export_model(
         mean=stats.mean, std=stats.std, used_dims=stats.used_dims, params=params,
         extra={"kind": cfg["kind"], "space": space(cfg["kind"]), "preset": cfg["preset"],
                "train": cfg["train"], **(extra or {})},
+        param_dtype=param_dtype,
     )  # fmt: skip
 
 
@@ -72,6 +76,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("checkpoint", help="a run's best.pt or last.pt")
     parser.add_argument("out", help="the .npz to write")
     parser.add_argument("--name", help="the model's name (default: OUT's file name)")
+    parser.add_argument("--half", action="store_true", help="store the parameters as float16")
     args = parser.parse_args(argv)
     model, checkpoint = load_checkpoint(args.checkpoint)
     out = Path(args.out)
@@ -84,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     }
     path = export_model(
         checkpoint["config"], model.state_dict(), stats_from_tensors(checkpoint["stats"]), out,
-        args.name or out.stem, extra,
+        args.name or out.stem, extra, np.float16 if args.half else np.float32,
     )  # fmt: skip
     print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
     return 0

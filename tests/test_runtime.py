@@ -190,3 +190,47 @@ def test_wrong_skeleton_input_is_refused(tmp_path, data_root):
 def test_unknown_names_list_what_is_available():
     with pytest.raises(KeyError, match="zero-velocity"):
         runtime.load("no-such-model")
+
+
+SHIPPED = [
+    name for name in runtime.available() if name not in ("zero-velocity", "constant-velocity")
+]
+
+
+@pytest.mark.parametrize(
+    "name", SHIPPED or [pytest.param(None, marks=pytest.mark.skip(reason="no shipped weights yet"))]
+)
+def test_every_shipped_model_matches_its_torch_model(data_root, name):
+    from motion_core.export import config_from_weights
+
+    weights = load_weights(runtime.SHIPPED_WEIGHTS / f"{name}.npz")
+    cfg = config_from_weights(weights)
+    from motion_core.datasets import NormalizationStats
+
+    stats = NormalizationStats(weights.mean, weights.std, weights.used_dims)
+    reference = TorchPredictor(torch_model_from_weights(weights), cfg, stats)
+    observed = standard_windows(weights.skeleton, "walking", data_root).observed
+    predictor = runtime.from_weights(weights)
+    if weights.space == "3d":
+        got, want = predictor.predict(observed, 25), reference.predict_positions(observed, 25)
+        assert np.abs(got - want).max() < 1e-5 * max(1.0, np.abs(want).max())
+        return
+    got, want = predictor.predict(observed, 25), reference.predict(observed, 25)
+    scale = stats.std if weights.model == "cha" else np.ones_like(stats.std)
+    assert np.abs((got - want) / scale).max() < 1e-5
+
+
+def test_half_precision_files_run_the_same_rounded_weights(tmp_path, data_root):
+    from motion_core.export import export_model
+
+    path, cfg, model, stats = random_weights(tmp_path, "cha", "h36m", data_root)
+    half = export_model(
+        cfg, model.state_dict(), stats, tmp_path / "half.npz", "half", param_dtype=np.float16
+    )
+    assert half.stat().st_size < 0.6 * path.stat().st_size
+    weights = load_weights(half)
+    assert all(v.dtype == np.float32 for v in weights.params.values())
+    observed = standard_windows("h36m", "walking", data_root).observed[:2]
+    reference = TorchPredictor(torch_model_from_weights(weights), cfg, stats)
+    got, want = runtime.from_weights(weights).predict(observed, 25), reference.predict(observed, 25)
+    assert np.abs((got - want) / stats.std).max() < 1e-5

@@ -8,7 +8,8 @@ Entries:
   ``skeleton`` (``h36m`` / ``cmu``), ``input_frames``, ``output_frames``,
   ``checksum`` and any ``extra`` notes.
 * ``stats.mean``, ``stats.std``, ``stats.used_dims``: the normalisation.
-* ``param.<name>``: the float32 tensors the runtime needs.
+* ``param.<name>``: the tensors the runtime needs, stored float32 or, to halve a
+  large model's file, float16; they are read back as float32.
 
 ``checksum`` is the SHA-256 of every stats and param entry (name, dtype, shape
 and bytes, in name order), so a file whose tensors were altered is refused even
@@ -90,8 +91,11 @@ def save_weights(
     used_dims: np.ndarray,
     params: dict[str, np.ndarray],
     extra: dict | None = None,
+    param_dtype=np.float32,
 ) -> Path:
-    """Write a weights file; returns its path."""
+    """Write a weights file; returns its path. ``param_dtype`` float16 halves the file
+    (the runtime and :func:`motion_core.export.torch_model_from_weights` then both
+    run the rounded values, so they still agree)."""
     if model not in MODEL_KINDS:
         raise ValueError(f"model kind must be one of {MODEL_KINDS}, not {model!r}")
     arrays = {
@@ -99,7 +103,9 @@ def save_weights(
         "stats.std": np.asarray(std, dtype=np.float64),
         "stats.used_dims": np.asarray(used_dims, dtype=np.int64),
     }
-    arrays.update({f"param.{k}": np.asarray(v, dtype=np.float32) for k, v in params.items()})
+    if np.dtype(param_dtype) not in (np.float32, np.float16):
+        raise ValueError(f"parameters are stored as float32 or float16, not {param_dtype}")
+    arrays.update({f"param.{k}": np.asarray(v, dtype=param_dtype) for k, v in params.items()})
     meta = {
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
@@ -173,7 +179,11 @@ def load_weights(path: str | Path) -> Weights:
             f"normalisation statistics are {arrays['stats.mean'].shape[0]} wide, the "
             f"{meta['skeleton']} skeleton needs {width}"
         )
-    params = {k.removeprefix("param."): v for k, v in arrays.items() if k.startswith("param.")}
+    params = {
+        k.removeprefix("param."): v.astype(np.float32)
+        for k, v in arrays.items()
+        if k.startswith("param.")
+    }
     return Weights(
         path, meta, arrays["stats.mean"], arrays["stats.std"], arrays["stats.used_dims"], params
     )
