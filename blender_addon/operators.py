@@ -131,46 +131,41 @@ def _status(context, text) -> None:
         context.workspace.status_text_set(text)
 
 
-class MOTION_OT_apply_continuation(bpy.types.Operator):
+class _ResultOperator:
+    """Apply and Discard: act on the active armature's last result."""
+
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return context.active_object is not None and session.RESULT in context.active_object
+
+    def execute(self, context):
+        try:
+            action = self.act(context.active_object)
+        except session.ContinuationError as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        self.report({"INFO"}, self.done.format(action.name if action else "no action"))
+        return {"FINISHED"}
+
+
+class MOTION_OT_apply_continuation(_ResultOperator, bpy.types.Operator):
     """Write the predicted keys into the original action and remove the ghost"""
 
     bl_idname = "motion.apply_continuation"
     bl_label = "Apply Continuation"
-    bl_options = {"REGISTER", "UNDO"}
-
-    @classmethod
-    def poll(cls, context):
-        return context.active_object is not None and session.RESULT in context.active_object
-
-    def execute(self, context):
-        try:
-            action = session.apply_continuation(context.active_object)
-        except session.ContinuationError as error:
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
-        self.report({"INFO"}, f"prediction written into {action.name}")
-        return {"FINISHED"}
+    act = staticmethod(session.apply_continuation)
+    done = "prediction written into {}"
 
 
-class MOTION_OT_discard_continuation(bpy.types.Operator):
+class MOTION_OT_discard_continuation(_ResultOperator, bpy.types.Operator):
     """Give the armature its original action back and remove the prediction and ghost"""
 
     bl_idname = "motion.discard_continuation"
     bl_label = "Discard Continuation"
-    bl_options = {"REGISTER", "UNDO"}
-
-    @classmethod
-    def poll(cls, context):
-        return context.active_object is not None and session.RESULT in context.active_object
-
-    def execute(self, context):
-        try:
-            action = session.discard_continuation(context.active_object)
-        except session.ContinuationError as error:
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
-        self.report({"INFO"}, f"back to {action.name if action else 'no action'}")
-        return {"FINISHED"}
+    act = staticmethod(session.discard_continuation)
+    done = "back to {}"
 
 
 class MOTION_OT_set_joint_bone(bpy.types.Operator):

@@ -44,13 +44,18 @@ def skew(v: np.ndarray) -> np.ndarray:
     )
 
 
-def expmap_to_rotmat(expmap) -> np.ndarray:
-    """Exponential map (axis * angle) -> rotation matrix. (..., 3) -> (..., 3, 3)."""
-    r, dtype = _as_float(expmap)
+def _angle(r: np.ndarray):
+    """(..., 3) -> squared angle, angle, where the series forms apply, a safe divisor."""
     theta2 = np.sum(r * r, axis=-1)
     theta = np.sqrt(theta2)
     small = theta < _SMALL
-    safe = np.where(small, 1.0, theta)
+    return theta2, theta, small, np.where(small, 1.0, theta)
+
+
+def expmap_to_rotmat(expmap) -> np.ndarray:
+    """Exponential map (axis * angle) -> rotation matrix. (..., 3) -> (..., 3, 3)."""
+    r, dtype = _as_float(expmap)
+    theta2, _, small, safe = _angle(r)
     a = np.where(small, 1.0 - theta2 / 6.0 + theta2**2 / 120.0, np.sin(safe) / safe)
     b = np.where(small, 0.5 - theta2 / 24.0 + theta2**2 / 720.0, (1.0 - np.cos(safe)) / safe**2)
     k = skew(r)
@@ -103,10 +108,7 @@ def quat_to_rotmat(quat) -> np.ndarray:
 def expmap_to_quat(expmap) -> np.ndarray:
     """(..., 3) -> (..., 4), w >= 0 for angles up to pi."""
     r, dtype = _as_float(expmap)
-    theta2 = np.sum(r * r, axis=-1)
-    theta = np.sqrt(theta2)
-    small = theta < _SMALL
-    safe = np.where(small, 1.0, theta)
+    theta2, theta, small, safe = _angle(r)
     half_sinc = np.where(small, 0.5 - theta2 / 48.0, np.sin(safe / 2) / safe)
     q = np.concatenate([np.cos(theta / 2)[..., None], half_sinc[..., None] * r], -1)
     return q.astype(dtype, copy=False)
