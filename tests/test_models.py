@@ -7,8 +7,9 @@ from scipy.spatial.transform import Rotation
 
 from motion_core import datasets, models, train
 from motion_core.models.cha import CHA, d_loss
-from motion_core.models.dgcn import DGCN, dct_matrix, trajectory_loss
+from motion_core.models.dgcn import DGCN, trajectory_loss
 from motion_core.rotations import expmap_to_rotmat
+from motion_core.runtime.dgcn import dct_basis
 from motion_core.skeleton import CMU, H36M, get_skeleton
 
 torch.set_num_threads(2)
@@ -162,7 +163,7 @@ def test_dgcn_shapes(kind, dataset, nodes):
 
 
 def test_dct_then_inverse_dct_is_the_identity_on_the_full_basis():
-    basis = dct_matrix(20)
+    basis = dct_basis(20)
     np.testing.assert_allclose(basis @ basis.T, np.eye(20), atol=1e-12)
     x = np.random.default_rng(0).normal(size=(20, 7))
     np.testing.assert_allclose(basis.T @ (basis @ x), x, atol=1e-12)

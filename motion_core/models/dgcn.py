@@ -41,28 +41,19 @@ Choices where the thesis leaves the detail open (and why):
 
 Inference is matrix products, BatchNorm (foldable), activations and additions
 only, so the numpy runtime can replay it from the state dict and
-:func:`dct_matrix`.
+:func:`motion_core.runtime.dgcn.dct_basis` (numpy, shared with the runtime).
 """
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
 import torch
 from torch import nn
 
+from motion_core.runtime.dgcn import dct_basis
+
 ACTIVATIONS = {"leaky_relu": lambda: nn.LeakyReLU(0.2), "tanh": nn.Tanh}
-
-
-def dct_matrix(length: int) -> np.ndarray:
-    """Orthonormal DCT-II basis, rows are frequencies: ``coefficients = D @ x``,
-    ``x = D.T @ coefficients``. -> (length, length) float64."""
-    k = np.arange(length)[:, None]
-    i = np.arange(length)[None, :]
-    basis = np.cos(np.pi * (i + 0.5) * k / length) * np.sqrt(2.0 / length)
-    basis[0] /= np.sqrt(2.0)
-    return basis
 
 
 def pad_with_last(observed: torch.Tensor, output_frames: int) -> torch.Tensor:
@@ -152,7 +143,7 @@ class DGCN(nn.Module):
         self.input_frames = input_frames
         self.output_frames = output_frames
         self.dense = dense
-        basis = torch.as_tensor(dct_matrix(length)[:dct_coefficients], dtype=torch.float32)
+        basis = torch.as_tensor(dct_basis(length)[:dct_coefficients], dtype=torch.float32)
         self.register_buffer("dct_basis", basis, persistent=False)  # (K, L), from the config
         self.first = GraphLayer(dct_coefficients, width, nodes, activation, dropout)
         block_widths = [growth] * blocks if dense else [width] * blocks

@@ -15,8 +15,8 @@ BATCHNORM_EPS = 1e-5  # torch.nn.BatchNorm1d's default
 
 
 def dct_basis(length: int) -> np.ndarray:
-    """Orthonormal DCT-II basis, rows are frequencies (the same as the torch model's
-    ``dct_matrix``). -> (length, length)."""
+    """Orthonormal DCT-II basis, rows are frequencies: ``coefficients = D @ x``,
+    ``x = D.T @ coefficients`` (the torch model uses it too). -> (length, length)."""
     k = np.arange(length)[:, None]
     i = np.arange(length)[None, :]
     basis = np.cos(np.pi * (i + 0.5) * k / length) * np.sqrt(2.0 / length)
