@@ -1,5 +1,6 @@
 """Add-on preferences: default model, a folder of the user's own weights, the runtime."""
 
+import zlib
 from pathlib import Path
 
 import bpy
@@ -22,7 +23,8 @@ def extra_weights_folders(context=None) -> list[Path]:
 
 
 _checked: dict[tuple[str, float], bool] = {}  # (path, mtime) -> loads cleanly
-_items: list[tuple[str, str, str]] = []  # Blender needs dynamic enum items kept alive
+# Blender needs dynamic enum items kept alive: one list per menu.
+_items: dict[str, list[tuple[str, str, str, int]]] = {"preferences": [], "scene": []}
 
 
 FAMILIES = [
@@ -52,18 +54,35 @@ def user_models(context=None) -> list[str]:
     return names
 
 
+def _all_models(context, first: str) -> list[tuple[str, str, str, int]]:
+    """Menu items with stable numbers (Blender stores the number): ``first`` gets 0,
+    which is what a property that was never set reads as."""
+    named = FAMILIES + [(n, n, f"Your weights file {n}.npz") for n in user_models(context)]
+    number = {name: 1 + zlib.crc32(name.encode()) % 1_000_000 for name, _, _ in named}
+    number[first] = 0
+    return [(name, label, text, number[name]) for name, label, text in named]
+
+
+def preference_model_items(self, context):
+    _items["preferences"][:] = _all_models(context, FAMILIES[0][0])
+    return _items["preferences"]
+
+
 def model_items(self, context):
-    _items[:] = FAMILIES + [
-        (name, name, f"Your weights file {name}.npz") for name in user_models(context)
-    ]
-    return _items
+    """The scene's model menu; a scene that never chose a model gets the preferred one."""
+    prefs = get(context)
+    preferred = prefs.default_model if prefs is not None and prefs.default_model else FAMILIES[0][0]
+    _items["scene"][:] = _all_models(context, preferred)
+    return _items["scene"]
 
 
 class MotionPreferences(bpy.types.AddonPreferences):
     bl_idname = ADDON_ID
 
     default_model: bpy.props.EnumProperty(
-        name="Default model", items=model_items, description="The model a new scene starts with"
+        name="Default model",
+        items=preference_model_items,
+        description="The model a new scene starts with",
     )
     weights_folder: bpy.props.StringProperty(
         name="Extra weights folder",

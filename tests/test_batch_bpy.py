@@ -128,6 +128,26 @@ scene.frame_set(60)
 scene.motion_continuation.model = "zero-velocity"
 assert bpy.ops.motion.continue_motion() == {{"FINISHED"}}
 assert obj.animation_data.action.name == "walk.continued"
+# Preferences: the default model, and valid weights files of the extra folder in the menu.
+import os, tempfile
+import numpy as np
+from motion_core.runtime.weights import save_weights
+folder = tempfile.mkdtemp()
+save_weights(os.path.join(folder, "mine.npz"), name="mine", model="dgcn", config={{"nodes": 2}},
+             skeleton="h36m", input_frames=10, output_frames=10, mean=np.zeros(99),
+             std=np.ones(99), used_dims=np.arange(54), params={{"w": np.zeros((2, 2))}})
+open(os.path.join(folder, "broken.npz"), "wb").write(b"not weights")
+prefs = bpy.context.preferences.addons[name].preferences
+prefs.weights_folder = folder
+prefs.default_model = "dgcn"
+fresh = bpy.data.scenes.new("Fresh")
+assert fresh.motion_continuation.model == "dgcn", fresh.motion_continuation.model
+fresh.motion_continuation.model = "mine"
+try:
+    fresh.motion_continuation.model = "broken"
+    raise AssertionError("a broken weights file was offered")
+except TypeError:
+    pass
 repos = [r.module for r in bpy.context.preferences.extensions.repos]
 bpy.ops.extensions.package_uninstall(
     repo_index=repos.index("user_default"), pkg_id="motion_continuation"
