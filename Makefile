@@ -9,14 +9,12 @@ PY := $(VENV)/bin/python
 # Blender 5.0 (bpy 5.0.1), torch, the tools: everything but the 4.2 check.
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[dev]'
 	touch $@
 
 # Blender 4.2 LTS (bpy 4.2.x): the add-on's tests run here too.
 $(VENV42)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV42)
-	$(VENV42)/bin/python -m pip install --quiet --upgrade pip
 	$(VENV42)/bin/python -m pip install --quiet -e '.[bpy42]'
 	touch $@
 
