@@ -23,5 +23,5 @@ demo: $(VENV)/.installed
 
 test: $(VENV)/.installed $(VENV42)/.installed
 	$(VENV)/bin/ruff check .
-	$(PY) -m pytest -q
+	OMP_NUM_THREADS=1 $(PY) -m pytest -q
 	$(VENV42)/bin/python -m pytest -q -m bpy

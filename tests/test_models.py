@@ -12,7 +12,7 @@ from motion_core.rotations import expmap_to_rotmat
 from motion_core.runtime.dgcn import dct_basis
 from motion_core.skeleton import CMU, H36M, get_skeleton
 
-torch.set_num_threads(2)
+torch.set_num_threads(1)  # tiny models: one thread is as fast and immune to a busy machine
 
 TINY_CHA = {"filters": [8, 16, 16], "feature": 32, "decoder_hidden": 32, "dropout": 0.0}
 TINY_DGCN = {"width": 32, "growth": 16, "blocks": 3, "dropout": 0.0}
