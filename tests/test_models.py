@@ -2,15 +2,16 @@
 
 import numpy as np
 import pytest
-import torch
 from scipy.spatial.transform import Rotation
 
-from motion_core import datasets, models, train
-from motion_core.models.cha import CHA, d_loss
-from motion_core.models.dgcn import DGCN, trajectory_loss
-from motion_core.rotations import expmap_to_rotmat
-from motion_core.runtime.dgcn import dct_basis
-from motion_core.skeleton import CMU, H36M, get_skeleton
+torch = pytest.importorskip("torch")  # the Blender 4.2 environment has no torch
+
+from motion_core import datasets, models, train  # noqa: E402
+from motion_core.models.cha import CHA, d_loss  # noqa: E402
+from motion_core.models.dgcn import DGCN, trajectory_loss  # noqa: E402
+from motion_core.rotations import expmap_to_rotmat  # noqa: E402
+from motion_core.runtime.dgcn import dct_basis  # noqa: E402
+from motion_core.skeleton import CMU, H36M, get_skeleton  # noqa: E402
 
 torch.set_num_threads(1)  # tiny models: one thread is as fast and immune to a busy machine
 
