@@ -1,6 +1,11 @@
+import os
+import sys
+
 import pytest
 
 from motion_core.datasets import default_data_root
+
+_EXIT_STATUS = pytest.StashKey[int]()
 
 
 @pytest.fixture(scope="session")
@@ -20,3 +25,17 @@ def pytest_collection_modifyitems(items):
     for item in items:
         if item.path.stem.endswith("_bpy"):
             item.add_marker(pytest.mark.bpy)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    session.config.stash[_EXIT_STATUS] = int(exitstatus)
+
+
+def pytest_unconfigure(config):
+    """bpy 4.2's module build can crash while the interpreter shuts down, after every
+    test has run and been reported; leave straight away with pytest's own status."""
+    bpy = sys.modules.get("bpy")
+    if bpy is not None and bpy.app.version < (5, 0, 0) and _EXIT_STATUS in config.stash:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(config.stash[_EXIT_STATUS])
