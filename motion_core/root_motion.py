@@ -23,11 +23,18 @@ from __future__ import annotations
 import numpy as np
 
 from motion_core.datasets import SUBSAMPLE
+from motion_core.kinematics import forward_kinematics
 from motion_core.rotations import expmap_to_rotmat, rotmat_to_expmap
 from motion_core.skeleton import Skeleton
 
 CMU_POSITION_SCALE = 70.0  # ASF units -> mm, the factor the CMU offsets carry
 _DELTA_SKELETONS = ("h36m",)
+
+
+def standing_height(skeleton: Skeleton) -> float:
+    """Height (mm) of the root above the lowest joint in the zero pose: where the hips
+    are when the feet stand on the ground."""
+    return float(-forward_kinematics(np.zeros(skeleton.frame_width), skeleton)[:, 1].min())
 
 
 def rows_to_trajectory(
@@ -39,14 +46,19 @@ def rows_to_trajectory(
     ``steps_per_row`` is how many source frames one row spans (2 for the 25 Hz
     rows of a 50 Hz file, 1 at the full rate); only H3.6M's deltas need it. An
     H3.6M trajectory's first frame is ``start_position`` / ``start_rotation``
-    (default: the origin, facing +Z); row k is the step from frame k - 1 to k,
+    (default: standing on the ground plane at the origin, facing +Z; the rows do
+    not say where the take began); row k is the step from frame k - 1 to k,
     so the first row's delta (a step from before the take) is not used.
     """
     rows = np.asarray(rows, dtype=np.float64)
     if skeleton.name not in _DELTA_SKELETONS:
         return CMU_POSITION_SCALE * rows[:, :3], expmap_to_rotmat(rows[:, 3:6]).swapaxes(-1, -2)
     step_rotations = expmap_to_rotmat(rows[:, 3:6]).swapaxes(-1, -2)
-    position = np.zeros(3) if start_position is None else np.asarray(start_position, float)
+    position = (
+        np.array([0.0, standing_height(skeleton), 0.0])
+        if start_position is None
+        else np.asarray(start_position, float)
+    )
     rotation = np.eye(3) if start_rotation is None else np.asarray(start_rotation, float)
     positions, rotations = np.empty((len(rows), 3)), np.empty((len(rows), 3, 3))
     for k in range(len(rows)):  # an integral: each frame starts where the last ended
