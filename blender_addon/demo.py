@@ -20,7 +20,7 @@ from pathlib import Path
 
 import bpy
 
-from blender_addon import batch, session
+from blender_addon import batch
 from motion_core import runtime
 from motion_core.protocol import HORIZONS_MS
 from motion_core.root_motion import rows_to_absolute
@@ -31,8 +31,9 @@ WALK_SECONDS, CUT_SECONDS = 6.0, 4.0
 
 
 def default_model(skeleton: str = "h36m") -> str:
-    """The first shipped angle model for the skeleton (CHA, then DGCN), else a baseline."""
-    for family in session.MODEL_FAMILIES:
+    """The best-measured shipped angle model for the skeleton (DGCN, then CHA), else a
+    baseline."""
+    for family in ("dgcn", "cha"):
         if f"{family}-{skeleton}" in runtime.available():
             return family
     return "constant-velocity"
@@ -81,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
         "--take", type=Path, help="a .blend, .bvh or H3.6M / CMU file instead of the generated walk"
     )
     parser.add_argument("--out", type=Path, default=Path("demo_out"))
-    parser.add_argument("--model", help="default: the shipped CHA or DGCN weights")
+    parser.add_argument("--model", help="default: the shipped DGCN (else CHA) weights")
     parser.add_argument("--no-render", action="store_true")
     args = parser.parse_args(argv)
     started = time.perf_counter()

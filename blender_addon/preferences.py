@@ -28,8 +28,8 @@ _items: dict[str, list[tuple[str, str, str, int]]] = {"preferences": [], "scene"
 
 
 FAMILIES = [
-    ("cha", "CHA", "Convolutional Hierarchical Autoencoder, for the rig's skeleton"),
     ("dgcn", "DGCN", "Densely connected GCN, for the rig's skeleton"),
+    ("cha", "CHA", "Convolutional Hierarchical Autoencoder, for the rig's skeleton"),
     ("zero-velocity", "Zero velocity", "Hold the last pose (baseline)"),
     ("constant-velocity", "Constant velocity", "Keep every joint turning as it was (baseline)"),
 ]
