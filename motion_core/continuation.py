@@ -25,7 +25,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from motion_core.baselines import constant_velocity
-from motion_core.protocol import mpjpe
 from motion_core.root_motion import rows_to_trajectory, trajectory_to_rows
 from motion_core.rotations import expmap_to_rotmat, rotmat_to_expmap
 from motion_core.skeleton import Skeleton, skeleton_for_width
@@ -189,8 +188,3 @@ def run_steps(steps, progress=None):
             return done.value
         if progress is not None:
             progress(value)
-
-
-def error_per_frame(predicted: np.ndarray, truth: np.ndarray) -> np.ndarray:
-    """MPJPE (mm of the canonical skeleton, root zeroed) of each frame. (H, W) x2 -> (H,)."""
-    return mpjpe(predicted[None], truth[None], skeleton_for_width(predicted.shape[-1]))

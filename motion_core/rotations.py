@@ -133,15 +133,6 @@ def rotmat_to_expmap(rotmat) -> np.ndarray:
     return quat_to_expmap(rotmat_to_quat(rotmat))
 
 
-def expmap_to_axis_angle(expmap) -> np.ndarray:
-    """(..., 3) -> (..., 4) as Blender's AXIS_ANGLE mode stores it: (angle, x, y, z).
-    A zero rotation gets the axis +Y, Blender's default."""
-    r, dtype = _as_float(expmap)
-    angle = np.linalg.norm(r, axis=-1)
-    axis = np.where(angle[..., None] > 0, r / np.where(angle > 0, angle, 1.0)[..., None], [0, 1, 0])
-    return np.concatenate([angle[..., None], axis], -1).astype(dtype, copy=False)
-
-
 def axis_angle_to_expmap(axis_angle) -> np.ndarray:
     """(..., 4) (angle, x, y, z) with any axis norm > 0 -> (..., 3)."""
     aa, dtype = _as_float(axis_angle)
@@ -227,21 +218,6 @@ def quat_make_continuous(quat) -> np.ndarray:
     dots = np.sum(q[1:] * q[:-1], axis=-1)
     flips = np.concatenate([np.ones_like(q[:1, ..., 0]), np.where(dots < 0, -1.0, 1.0)])
     return q * np.cumprod(flips, axis=0)[..., None]
-
-
-def quat_multiply(a, b) -> np.ndarray:
-    """Hamilton product a * b (apply b, then a). (..., 4), (..., 4) -> (..., 4)."""
-    aw, ax, ay, az = np.moveaxis(np.asarray(a), -1, 0)
-    bw, bx, by, bz = np.moveaxis(np.asarray(b), -1, 0)
-    return np.stack(
-        [
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ],
-        -1,
-    )
 
 
 def quat_slerp(q0, q1, t) -> np.ndarray:

@@ -6,11 +6,9 @@ from motion_core.continuation import (
     blend_seam,
     continue_motion,
     continue_root,
-    error_per_frame,
     heading,
     yaw_matrix,
 )  # fmt: skip
-from motion_core.protocol import mpjpe
 from motion_core.root_motion import rows_to_trajectory, trajectory_to_rows
 from motion_core.rotations import expmap_to_rotmat, geodesic_angle
 from motion_core.sample_takes import walk_cycle
@@ -89,11 +87,3 @@ def test_a_turning_walk_keeps_walking_and_turning(skeleton):
         start_rotation=start[1],
     )
     np.testing.assert_allclose(back[0][50:], result.root_positions, atol=1e-6)
-
-
-def test_error_per_frame_is_the_protocol_mpjpe():
-    take = walk_cycle(H36M, seconds=4)
-    result = continue_motion(take[:50], runtime.load("constant-velocity"), 25)
-    errors = error_per_frame(result.frames, take[50:75])
-    np.testing.assert_allclose(errors, mpjpe(result.frames[None], take[None, 50:75], H36M))
-    assert errors.shape == (25,) and errors[-1] > errors[0]

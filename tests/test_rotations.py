@@ -42,8 +42,6 @@ def test_known_values():
     np.testing.assert_allclose(quarter_z @ [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], atol=1e-15)
     np.testing.assert_allclose(rot.expmap_to_quat([np.pi, 0, 0]), [0, 1, 0, 0], atol=1e-15)
     np.testing.assert_allclose(rot.euler_to_rotmat([0, 0, np.pi / 2], "XYZ"), quarter_z, atol=1e-15)
-    np.testing.assert_allclose(rot.expmap_to_axis_angle([0, 0, 0]), [0, 0, 1, 0])
-    np.testing.assert_allclose(rot.expmap_to_axis_angle([0, 2, 0]), [2, 0, 1, 0])
     np.testing.assert_allclose(rot.axis_angle_to_expmap([2, 0, 3, 0]), [0, 2, 0])
 
 
@@ -131,16 +129,6 @@ def test_geodesic_angle():
     a = rot.expmap_to_rotmat([0.1, 0.2, 0.3])
     b = a @ rot.expmap_to_rotmat([0.0, 0.0, 0.25])
     np.testing.assert_allclose(rot.geodesic_angle(a, b), 0.25, atol=1e-12)
-
-
-def test_quat_multiply_composes_like_matrices():
-    a, b = random_expmaps(2)
-    qa, qb = rot.expmap_to_quat(a), rot.expmap_to_quat(b)
-    np.testing.assert_allclose(
-        rot.quat_to_rotmat(rot.quat_multiply(qa, qb)),
-        rot.expmap_to_rotmat(a) @ rot.expmap_to_rotmat(b),
-        atol=1e-12,
-    )
 
 
 def _martinez_rotmat2euler(r):
