@@ -25,7 +25,6 @@ if importlib.util.find_spec("motion_core") is None and _VENDOR.is_dir():
     sys.path.insert(0, str(_VENDOR))
 
 
-
 def _modules():
     # Imported here, not at the top: the core modules (rig, mapping, session) must
     # import without registering anything, for the batch command line and tests.

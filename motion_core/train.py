@@ -314,7 +314,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--model", choices=models.KINDS, required=True)
     parser.add_argument("--dataset", choices=models.DATASETS, required=True)
     parser.add_argument(
-        "--config", default="cpu", help="preset: paper, cpu (dgcn also cpu-residual)"
+        "--config",
+        default="cpu",
+        help="preset: paper, cpu (dgcn, dgcn3d also cpu-short, cpu-residual, cpu-short-residual)",
     )
     parser.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")
     parser.add_argument("--out", help="run folder (default runs/<model>-<dataset>-<config>)")

@@ -192,6 +192,25 @@ def test_dense_block_inputs_are_the_sum_of_all_earlier_widths():
 
 
 @pytest.mark.parametrize("kind", ["dgcn", "dgcn3d"])
+@pytest.mark.parametrize("dataset", ["h36m", "cmu"])
+@pytest.mark.parametrize("base", ["cpu", "cpu-short"])
+def test_residual_ablation_presets_match_the_dense_run_but_for_the_blocks(kind, dataset, base):
+    dense = models.config(kind, dataset, base)
+    residual = models.config(kind, dataset, base + "-residual")
+    assert residual["train"] == dense["train"]
+    assert dense["model"]["dense"] and not residual["model"]["dense"]
+    differing = {k for k in dense["model"] if dense["model"][k] != residual["model"][k]}
+    assert differing == {"dense", "activation", "width"}
+
+    def parameters(cfg):
+        counted = sum(p.numel() for p in models.build_model(cfg).parameters())
+        assert models.dgcn_parameter_count(cfg["model"]) == counted
+        return counted
+
+    assert parameters(residual) == pytest.approx(parameters(dense), rel=0.02)
+
+
+@pytest.mark.parametrize("kind", ["dgcn", "dgcn3d"])
 def test_dgcn_overfits_one_batch(kind):
     torch.manual_seed(0)
     nodes = 48 if kind == "dgcn" else 66

@@ -22,9 +22,11 @@ Presets:
   once: about 160k windows for H3.6M (10k steps) and 14.6k for CMU (913 steps).
 * ``cpu``: sized to train in about 90 minutes on two CPU cores (steps measured
   on this project's machine; see each preset's comment).
-* ``cpu-residual`` (dgcn, dgcn3d): the ``cpu`` run with LearnTrajDep's residual
-  GCN at about the same parameter count and the same number of steps, for the
-  ablation.
+* ``cpu-short`` (dgcn, dgcn3d): the paper's short-term model (10 -> 10), sized
+  to train in about 40 minutes on one core.
+* ``cpu-residual``, ``cpu-short-residual`` (dgcn, dgcn3d): the same run with
+  LearnTrajDep's residual GCN at about the same parameter count and the same
+  number of steps, for the ablation.
 """
 
 from __future__ import annotations
@@ -72,6 +74,33 @@ def _cha(dataset: str, preset: str) -> dict:
     return {"model": model, "train": train}
 
 
+def dgcn_parameter_count(model: dict) -> int:
+    """Trainable parameters of a DGCN configuration, counted from its layout
+    (a test checks it against torch): each graph convolution has in x out
+    weights, a nodes x nodes adjacency and out biases; each BatchNorm 2 x nodes x out."""
+    nodes, coefficients, width = model["nodes"], model["dct_coefficients"], model["width"]
+    step = model["growth"] if model["dense"] else width
+
+    def layer(inputs: int, outputs: int, norm: bool = True) -> int:
+        return inputs * outputs + nodes * nodes + outputs + (2 * nodes * outputs if norm else 0)
+
+    total, features = layer(coefficients, width), width
+    for _ in range(model["blocks"]):
+        total += layer(features, step) + layer(step, step)
+        features = features + step if model["dense"] else step
+    return total + layer(features, coefficients, norm=False)
+
+
+def _matching_residual_width(dense_model: dict) -> int:
+    """The residual GCN width whose parameter count is nearest the dense model's."""
+    target = dgcn_parameter_count(dense_model)
+
+    def gap(width: int) -> int:
+        return abs(dgcn_parameter_count({**dense_model, "dense": False, "width": width}) - target)
+
+    return min(range(1, 1025), key=gap)
+
+
 def _dgcn(kind: str, dataset: str, preset: str) -> dict:
     model = {
         "nodes": _nodes(kind, dataset), "input_frames": 10, "output_frames": 10,
@@ -84,7 +113,18 @@ def _dgcn(kind: str, dataset: str, preset: str) -> dict:
         "steps": 50 * STEPS_PER_EPOCH[dataset], "validate_every": STEPS_PER_EPOCH[dataset],
         "validation_windows": 256, "seed": 0,
     }  # fmt: skip
-    if preset in ("cpu", "cpu-residual"):
+    if preset.startswith("cpu-short"):
+        # The paper's short-term network (10 -> 10, 15 DCT coefficients), the one
+        # behind the thesis's 80-400 ms tables; longer horizons chain windows.
+        # Measured at batch 32 on one core beside another training: angles 3.8
+        # steps/s, 3D 2.6, so 9 k / 5.5 k steps take about 40 minutes; the
+        # learning rate falls tenfold over the run (x0.8, ten times).
+        steps = 9_000 if kind == "dgcn" else 5_500
+        train.update(
+            batch_size=32, lr=1e-3, lr_decay=0.8, lr_decay_every=steps // 10, steps=steps,
+            validate_every=500, validation_windows=256,
+        )  # fmt: skip
+    elif preset.startswith("cpu"):
         # The paper's network; one pass predicts the protocol's whole second
         # (10 -> 25 with 35 DCT coefficients, as LearnTrajDep's long-term model).
         # Measured at batch 32 on 2 cores: angles 5.2 steps/s, 27 k steps in
@@ -96,13 +136,16 @@ def _dgcn(kind: str, dataset: str, preset: str) -> dict:
             batch_size=32, lr=1e-3, lr_decay=0.9, lr_decay_every=steps // 11, steps=steps,
             validate_every=1_000, validation_windows=256,
         )  # fmt: skip
-    if preset == "cpu-residual":
-        # width 192 puts the residual GCN within 3 % of the dense one's parameters
-        model.update(dense=False, activation="tanh", width=192)
+    if preset.endswith("-residual"):
+        # the residual GCN's width is set to match the dense one's parameter count
+        model.update(dense=False, activation="tanh", width=_matching_residual_width(model))
     return {"model": model, "train": train}
 
 
-PRESETS = {"cha": ("paper", "cpu"), "dgcn": ("paper", "cpu", "cpu-residual")}
+PRESETS = {
+    "cha": ("paper", "cpu"),
+    "dgcn": ("paper", "cpu", "cpu-residual", "cpu-short", "cpu-short-residual"),
+}
 PRESETS["dgcn3d"] = PRESETS["dgcn"]
 
 
