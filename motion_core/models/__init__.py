@@ -117,9 +117,9 @@ def _dgcn(kind: str, dataset: str, preset: str) -> dict:
         # The paper's short-term network (10 -> 10, 15 DCT coefficients), the one
         # behind the thesis's 80-400 ms tables; longer horizons chain windows.
         # Measured at batch 32 on one core beside another training: angles 3.8
-        # steps/s, 3D 2.6, so 9 k / 5.5 k steps take about 40 minutes; the
+        # steps/s, 3D 2.2, so 8 k / 5.5 k steps take 35 / 45 minutes; the
         # learning rate falls tenfold over the run (x0.8, ten times).
-        steps = 9_000 if kind == "dgcn" else 5_500
+        steps = 8_000 if kind == "dgcn" else 5_500
         train.update(
             batch_size=32, lr=1e-3, lr_decay=0.8, lr_decay_every=steps // 10, steps=steps,
             validate_every=500, validation_windows=256,
