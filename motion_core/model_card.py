@@ -1,13 +1,16 @@
 """Write a shipped model's card from measurements, never by hand.
 
     python -m motion_core.model_card WEIGHTS [--curve RUN/curve.csv] [--out CARD.md]
+        [--ablation OTHER.npz [--ablation-curve OTHER_RUN/curve.csv]]
 
 The card evaluates the weights on the standard protocol (8 windows, every
 evaluable action: Euler angles, and MPJPE for H3.6M) beside zero-velocity and
 the thesis's figures for the same actions, and records the data, the split
 and its missing files, the configuration, the steps, wall time and machine
 (from the weights file, which the exporter filled from the checkpoint), the
-learning curve, and the licence.
+learning curve, and the licence. ``--ablation`` adds a table setting the
+model beside another run of the same data and metric (the residual GCN against
+the dense one): parameters, steps, wall time, best validation, protocol averages.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from motion_core import baselines, datasets, protocol, runtime, thesis_results
+from motion_core import baselines, datasets, models, protocol, runtime, thesis_results
 from motion_core.runtime.weights import load_weights
 
 LICENCES = {
@@ -66,6 +69,54 @@ def compare(
             if all(h in thesis[a] for a in actions)
         }
     return rows
+
+
+def primary_metric(weights) -> str:
+    """The metric a model is judged on: MPJPE for 3D models, else Euler."""
+    return "mpjpe" if weights.space == "3d" else "euler"
+
+
+def _run_summary(weights) -> str:
+    extra = weights.meta["extra"]
+    parameters = models.dgcn_parameter_count(weights.config) if extra["kind"] != "cha" else None
+    return (
+        f"preset `{extra['preset']}`"
+        + (f", {parameters:,} parameters" if parameters else "")
+        + f", {extra['steps']} steps (best), {float(extra['wall_seconds']) / 60:.0f} min,"
+        f" best validation {extra['best_validation']:.4f}"
+    )
+
+
+def ablation_section(
+    weights, predictor, other_path: Path, other_curve: Path | None, data_root: Path
+) -> list[str]:
+    """This model beside another run on its primary metric, averaged over the evaluable actions."""
+    other = load_weights(other_path)
+    metric = primary_metric(weights)
+    if (other.skeleton, primary_metric(other)) != (weights.skeleton, metric):
+        raise ValueError(f"{other_path} is not a {weights.skeleton} {metric} model")
+    rows, horizons = {}, []
+    for label, w, p in (
+        ("dense" if weights.config.get("dense") else weights.name, weights, predictor),
+        ("residual" if not other.config.get("dense", True) else other.name, other,
+         runtime.from_weights(other)),
+    ):  # fmt: skip
+        result = protocol.evaluate(p.predict, w.skeleton, metric, data_root, model_name=w.name)
+        horizons = [str(h) for h in result["horizons_ms"]]
+        rows[f"{label}: {_run_summary(w)}"] = {
+            h: np.mean([v[h] for v in result["actions"].values()]) for h in horizons
+        }
+    lines = [
+        f"## Ablation: dense against residual GCN ({metric}, average over the evaluable actions)",
+        "",
+        "Both runs use the same data, steps, batch and learning-rate schedule and the same"
+        " parameter budget, trained side by side on this machine.",
+        "",
+    ]
+    lines += _table(rows, horizons, 1 if metric == "mpjpe" else 2)
+    if other_curve is not None:
+        lines += ["", "The residual run's learning curve:", ""] + curve_section(other_curve)[2:]
+    return lines + [""]
 
 
 def metric_section(predictor, weights, metric: str, data_root: Path) -> list[str]:
@@ -117,7 +168,10 @@ def curve_section(curve: Path | None) -> list[str]:
     return lines + [""]
 
 
-def card(weights_path: Path, curve: Path | None, data_root: Path) -> str:
+def card(
+    weights_path: Path, curve: Path | None, data_root: Path,
+    ablation: Path | None = None, ablation_curve: Path | None = None,
+) -> str:  # fmt: skip
     weights = load_weights(weights_path)
     predictor = runtime.from_weights(weights)
     extra = weights.meta["extra"]
@@ -149,12 +203,14 @@ def card(weights_path: Path, curve: Path | None, data_root: Path) -> str:
         "## Results on the standard protocol",
         "",
     ]
-    metrics = (
-        ["mpjpe"] if weights.space == "3d" else ["euler"] + (["mpjpe"] if dataset == "h36m" else [])
+    metrics = [primary_metric(weights)] + (
+        ["mpjpe"] if weights.space != "3d" and dataset == "h36m" else []
     )
     for metric in metrics:
         lines += metric_section(predictor, weights, metric, data_root)
     lines += curve_section(curve)
+    if ablation is not None:
+        lines += ablation_section(weights, predictor, ablation, ablation_curve, data_root)
     return "\n".join(lines) + "\n"
 
 
@@ -165,9 +221,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("weights", type=Path)
     parser.add_argument("--curve", type=Path, help="the run's curve.csv")
     parser.add_argument("--out", type=Path, help="default: beside the weights, NAME.md")
+    parser.add_argument("--ablation", type=Path, help="another run's weights to set beside")
+    parser.add_argument("--ablation-curve", type=Path, help="that run's curve.csv")
     parser.add_argument("--data")
     args = parser.parse_args(argv)
-    text = card(args.weights, args.curve, datasets.resolve_data_root(args.data))
+    text = card(
+        args.weights, args.curve, datasets.resolve_data_root(args.data),
+        args.ablation, args.ablation_curve,
+    )  # fmt: skip
     out = args.out or args.weights.with_suffix(".md")
     out.write_text(text)
     print(f"wrote {out}")

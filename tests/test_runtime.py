@@ -234,3 +234,28 @@ def test_half_precision_files_run_the_same_rounded_weights(tmp_path, data_root):
     reference = TorchPredictor(torch_model_from_weights(weights), cfg, stats)
     got, want = runtime.from_weights(weights).predict(observed, 25), reference.predict(observed, 25)
     assert np.abs((got - want) / stats.std).max() < 1e-5
+
+
+def test_model_card_sets_the_residual_run_beside_the_dense_one(tmp_path, data_root):
+    from motion_core import model_card, protocol
+
+    paths, parameters = {}, {}
+    for preset in ("cpu-short", "cpu-short-residual"):
+        path, cfg, model, stats = random_weights(tmp_path, "dgcn", "cmu", data_root, preset)
+        parameters[preset] = sum(p.numel() for p in model.parameters())
+        paths[preset] = export_model(
+            cfg, model.state_dict(), stats, path.with_name(f"{preset}.npz"), preset,
+            extra={"steps": 10, "wall_seconds": 60.0, "best_validation": 0.5},
+        )  # fmt: skip
+    text = model_card.card(
+        paths["cpu-short"], None, data_root, ablation=paths["cpu-short-residual"]
+    )
+    section = text[text.index("## Ablation") :]
+    for preset, label in (("cpu-short", "dense"), ("cpu-short-residual", "residual")):
+        row = next(line for line in section.splitlines() if line.startswith(f"| {label}:"))
+        assert f"{parameters[preset]:,} parameters" in row
+        predictor = runtime.from_weights(load_weights(paths[preset]))
+        result = protocol.evaluate(predictor.predict, "cmu", "euler", data_root)
+        averages = [np.mean([v[h] for v in result["actions"].values()]) for h in ("80", "1000")]
+        cells = row.split("|")
+        assert [float(cells[2]), float(cells[-2])] == pytest.approx(averages, abs=0.005)
