@@ -77,6 +77,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("out", help="the .npz to write")
     parser.add_argument("--name", help="the model's name (default: OUT's file name)")
     parser.add_argument("--half", action="store_true", help="store the parameters as float16")
+    parser.add_argument(
+        "--conditions", help="how the run was trained, for the card (threads, what ran beside it)"
+    )
     args = parser.parse_args(argv)
     model, checkpoint = load_checkpoint(args.checkpoint)
     out = Path(args.out)
@@ -87,6 +90,8 @@ def main(argv: list[str] | None = None) -> int:
         "validation_metric": checkpoint["validation_metric"],
         "best_validation": float(checkpoint["best_validation"]),
     }
+    if args.conditions:
+        extra["conditions"] = args.conditions
     path = export_model(
         checkpoint["config"], model.state_dict(), stats_from_tensors(checkpoint["stats"]), out,
         args.name or out.stem, extra, np.float16 if args.half else np.float32,

@@ -194,7 +194,9 @@ def card(
         f"from the data copy and therefore not used: {', '.join(missing) or 'none'}.",
         f"- Training: {extra.get('steps', '?')} steps, "
         f"{float(extra.get('wall_seconds', 0)) / 60:.0f} min wall time on "
-        f"{extra.get('machine', 'an unrecorded machine')}; best validation "
+        f"{extra.get('machine', 'an unrecorded machine')}"
+        + (f" ({extra['conditions']})" if "conditions" in extra else "")
+        + "; best validation "
         f"{extra.get('best_validation', float('nan')):.4f} ({extra.get('validation_metric', '')}).",
         f"- Configuration: `{json.dumps(weights.config, sort_keys=True)}`",
         f"- Optimisation: `{json.dumps(train, sort_keys=True)}`",
