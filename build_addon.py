@@ -6,7 +6,8 @@ The zip is a Blender 4.2+ extension (``blender_manifest.toml`` at its top) that
 also installs as a legacy add-on (``bl_info`` in ``__init__.py``). It holds the
 add-on, the torch-free part of ``motion_core`` (under ``vendor/``, put on
 ``sys.path`` by the add-on only when no ``motion_core`` is importable) and the
-shipped weights with their model cards; training code, torch and tests stay out.
+shipped angle-space weights with their model cards; 3D-position models (which
+the add-on cannot key), training code, torch and tests stay out.
 """
 
 from __future__ import annotations
@@ -25,13 +26,23 @@ CORE_EXCLUDED = {"train.py", "export.py", "evaluate.py", "demo.py", "models"}
 ADDON_EXCLUDED = {"batch.py"}  # the headless command line needs the bpy module, not an install
 
 
+def _predicts_positions(weights_or_card: Path) -> bool:
+    """Whether a shipped weights file (or its card) is a 3D-position model."""
+    from motion_core.runtime.weights import load_weights
+
+    weights = weights_or_card.with_suffix(".npz")
+    return weights.is_file() and load_weights(weights).space == "3d"
+
+
 def _files(folder: Path, excluded: set[str]) -> list[Path]:
     out = []
     for path in sorted(folder.rglob("*")):
         relative = path.relative_to(folder)
         if relative.parts[0] in excluded or "__pycache__" in relative.parts or not path.is_file():
             continue
-        if path.suffix in {".py", ".toml", ".npz", ".md"}:
+        if path.suffix in {".py", ".toml", ".npz", ".md"} and not (
+            relative.parts[0] == "weights" and _predicts_positions(path)
+        ):
             out.append(path)
     return out
 

@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,7 @@ bpy = pytest.importorskip("bpy")
 from blender_addon import batch, render  # noqa: E402
 from motion_core import datasets  # noqa: E402
 from motion_core.root_motion import rows_to_absolute  # noqa: E402
+from motion_core.runtime.weights import load_weights  # noqa: E402
 from motion_core.sample_takes import walk_cycle  # noqa: E402
 from motion_core.skeleton import CMU, H36M  # noqa: E402
 from sample_rigs.bvh import write_bvh  # noqa: E402
@@ -99,8 +101,19 @@ def test_built_zip_installs_runs_and_uninstalls(tmp_path):
                            capture_output=True, text=True, check=True)  # fmt: skip
     zip_path = next(tmp_path.glob("motion_continuation-*.zip"))
     assert "MB" in built.stdout
+    packed = {Path(n).name for n in zipfile.ZipFile(zip_path).namelist() if "/weights/" in n}
+    angle_models = {
+        p.name
+        for p in (ROOT / "motion_core" / "weights").glob("*.npz")
+        if load_weights(p).space != "3d"
+    }
+    assert {n for n in packed if n.endswith(".npz")} == angle_models  # 3D models stay out
+    assert {n for n in packed if n.endswith(".md")} == {
+        n.replace(".npz", ".md") for n in angle_models
+    }
     script = f"""
 import sys
+import zipfile
 # Only the installed copy may provide motion_core: drop the checkout and its editable hook.
 sys.path = [p for p in sys.path if p not in ("", {str(ROOT)!r}) and "__editable__" not in p]
 sys.meta_path = [f for f in sys.meta_path if "editable" not in getattr(f, "__module__", "")]
