@@ -113,28 +113,25 @@ def _dgcn(kind: str, dataset: str, preset: str) -> dict:
         "steps": 50 * STEPS_PER_EPOCH[dataset], "validate_every": STEPS_PER_EPOCH[dataset],
         "validation_windows": 256, "seed": 0,
     }  # fmt: skip
-    if preset.startswith("cpu-short"):
-        # The paper's short-term network (10 -> 10, 15 DCT coefficients), the one
-        # behind the thesis's 80-400 ms tables; longer horizons chain windows.
-        # Measured at batch 32 on one core beside another training: angles 3.8
-        # steps/s, 3D 2.2, so 8 k / 5.5 k steps take 35 / 45 minutes; the
-        # learning rate falls tenfold over the run (x0.8, ten times).
-        steps = 8_000 if kind == "dgcn" else 5_500
+    if preset.startswith("cpu"):
+        # Batch 32 and a 10x learning rate. ``cpu-short``: the paper's short-term
+        # network (10 -> 10, 15 DCT coefficients), the one behind the thesis's
+        # 80-400 ms tables; measured on one core beside another training, angles
+        # 2.5 steps/s and 3D 2.4, so 8 k / 5.5 k steps take 54 / 38 minutes; the
+        # learning rate falls tenfold (x0.8, ten times). ``cpu``: one pass predicts
+        # the protocol's whole second (10 -> 25 with 35 DCT coefficients, as
+        # LearnTrajDep's long-term model); on 2 cores angles run 5.2 steps/s, 27 k
+        # steps in about 87 minutes (5.5 H3.6M epochs; the paper's 50 epochs would
+        # take ~14 h), 3D (66 / 75 nodes) 2.7 steps/s, 14.5 k steps.
+        short = preset.startswith("cpu-short")
+        if not short:
+            model.update(output_frames=25, dct_coefficients=35)
+        steps = {(True, "dgcn"): 8_000, (True, "dgcn3d"): 5_500,
+                 (False, "dgcn"): 27_000, (False, "dgcn3d"): 14_500}[short, kind]  # fmt: skip
+        decay, times = (0.8, 10) if short else (0.9, 11)
         train.update(
-            batch_size=32, lr=1e-3, lr_decay=0.8, lr_decay_every=steps // 10, steps=steps,
-            validate_every=500, validation_windows=256,
-        )  # fmt: skip
-    elif preset.startswith("cpu"):
-        # The paper's network; one pass predicts the protocol's whole second
-        # (10 -> 25 with 35 DCT coefficients, as LearnTrajDep's long-term model).
-        # Measured at batch 32 on 2 cores: angles 5.2 steps/s, 27 k steps in
-        # about 87 minutes (5.5 H3.6M epochs; the paper's 50 epochs would take
-        # ~14 h); 3D (66 / 75 nodes) 2.7 steps/s, 14.5 k steps.
-        model.update(output_frames=25, dct_coefficients=35)
-        steps = 27_000 if kind == "dgcn" else 14_500
-        train.update(
-            batch_size=32, lr=1e-3, lr_decay=0.9, lr_decay_every=steps // 11, steps=steps,
-            validate_every=1_000, validation_windows=256,
+            batch_size=32, lr=1e-3, lr_decay=decay, lr_decay_every=steps // times, steps=steps,
+            validate_every=500 if short else 1_000, validation_windows=256,
         )  # fmt: skip
     if preset.endswith("-residual"):
         # the residual GCN's width is set to match the dense one's parameter count
