@@ -76,46 +76,54 @@ def primary_metric(weights) -> str:
     return "mpjpe" if weights.space == "3d" else "euler"
 
 
-def _run_summary(weights) -> str:
+def _run_label(weights) -> str:
+    """A table row's label: 'dense: preset `cpu-short`, 1,562,015 parameters, best at ...'."""
     extra = weights.meta["extra"]
-    parameters = models.dgcn_parameter_count(weights.config) if extra["kind"] != "cha" else None
-    return (
-        f"preset `{extra['preset']}`"
-        + (f", {parameters:,} parameters" if parameters else "")
-        + f", {extra['steps']} steps (best), {float(extra['wall_seconds']) / 60:.0f} min,"
-        f" best validation {extra['best_validation']:.4f}"
+    parts = [f"preset `{extra['preset']}`"]
+    if extra["kind"] != "cha":
+        parts.append(f"{models.dgcn_parameter_count(weights.config):,} parameters")
+    parts.append(
+        f"best at step {extra['steps']} ({float(extra['wall_seconds']) / 60:.0f} min),"
+        f" validation {extra['best_validation']:.4f}"
     )
+    if extra["kind"] == "cha":
+        return f"{weights.name}: " + ", ".join(parts)
+    return ("dense: " if weights.config["dense"] else "residual: ") + ", ".join(parts)
+
+
+def _whole_run(curve: Path | None) -> str:
+    if curve is None or not curve.is_file():
+        return "run length not recorded"
+    with open(curve) as handle:
+        last = list(csv.DictReader(handle))[-1]
+    return f"{last['step']} steps in {float(last['wall_seconds']) / 60:.0f} min"
 
 
 def ablation_section(
-    weights, predictor, other_path: Path, other_curve: Path | None, data_root: Path
-) -> list[str]:
+    weights, predictor, curve: Path | None, other_path: Path, other_curve: Path | None,
+    data_root: Path,
+) -> list[str]:  # fmt: skip
     """This model beside another run on its primary metric, averaged over the evaluable actions."""
     other = load_weights(other_path)
     metric = primary_metric(weights)
     if (other.skeleton, primary_metric(other)) != (weights.skeleton, metric):
         raise ValueError(f"{other_path} is not a {weights.skeleton} {metric} model")
-    rows, horizons = {}, []
-    for label, w, p in (
-        ("dense" if weights.config.get("dense") else weights.name, weights, predictor),
-        ("residual" if not other.config.get("dense", True) else other.name, other,
-         runtime.from_weights(other)),
-    ):  # fmt: skip
+    rows, horizons, runs = {}, [], []
+    for w, p, c in ((weights, predictor, curve), (other, runtime.from_weights(other), other_curve)):
         result = protocol.evaluate(p.predict, w.skeleton, metric, data_root, model_name=w.name)
         horizons = [str(h) for h in result["horizons_ms"]]
-        rows[f"{label}: {_run_summary(w)}"] = {
-            h: np.mean([v[h] for v in result["actions"].values()]) for h in horizons
-        }
+        label = _run_label(w)
+        rows[label] = {h: np.mean([v[h] for v in result["actions"].values()]) for h in horizons}
+        conditions = w.meta["extra"].get("conditions", "conditions not recorded")
+        runs.append(f"- {label.split(':')[0]}: {_whole_run(c)}; {conditions}.")
     lines = [
         f"## Ablation: dense against residual GCN ({metric}, average over the evaluable actions)",
         "",
-        "Both runs use the same data, steps, batch and learning-rate schedule and the same"
-        " parameter budget, trained side by side on this machine.",
-        "",
     ]
     lines += _table(rows, horizons, 1 if metric == "mpjpe" else 2)
+    lines += ["", "The runs (same data, steps, batch and learning-rate schedule):", "", *runs]
     if other_curve is not None:
-        lines += ["", "The residual run's learning curve:", ""] + curve_section(other_curve)[2:]
+        lines += ["", "The other run's learning curve:", ""] + curve_section(other_curve)[2:]
     return lines + [""]
 
 
@@ -212,7 +220,7 @@ def card(
         lines += metric_section(predictor, weights, metric, data_root)
     lines += curve_section(curve)
     if ablation is not None:
-        lines += ablation_section(weights, predictor, ablation, ablation_curve, data_root)
+        lines += ablation_section(weights, predictor, curve, ablation, ablation_curve, data_root)
     return "\n".join(lines) + "\n"
 
 

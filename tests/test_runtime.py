@@ -247,10 +247,19 @@ def test_model_card_sets_the_residual_run_beside_the_dense_one(tmp_path, data_ro
             cfg, model.state_dict(), stats, path.with_name(f"{preset}.npz"), preset,
             extra={"steps": 10, "wall_seconds": 60.0, "best_validation": 0.5},
         )  # fmt: skip
+    curves = {}
+    for preset, seconds in (("cpu-short", 600.0), ("cpu-short-residual", 660.0)):
+        curves[preset] = tmp_path / f"{preset}.csv"
+        curves[preset].write_text(
+            f"step,wall_seconds,train_loss,validation_error\n0,0.0,nan,1.0\n20,{seconds},0.9,0.6\n"
+        )
     text = model_card.card(
-        paths["cpu-short"], None, data_root, ablation=paths["cpu-short-residual"]
-    )
+        paths["cpu-short"], curves["cpu-short"], data_root,
+        ablation=paths["cpu-short-residual"], ablation_curve=curves["cpu-short-residual"],
+    )  # fmt: skip
     section = text[text.index("## Ablation") :]
+    assert "- dense: 20 steps in 10 min;" in section
+    assert "- residual: 20 steps in 11 min;" in section
     for preset, label in (("cpu-short", "dense"), ("cpu-short-residual", "residual")):
         row = next(line for line in section.splitlines() if line.startswith(f"| {label}:"))
         assert f"{parameters[preset]:,} parameters" in row
