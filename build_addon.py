@@ -26,22 +26,23 @@ CORE_EXCLUDED = {"train.py", "export.py", "evaluate.py", "demo.py", "models"}
 ADDON_EXCLUDED = {"batch.py"}  # the headless command line needs the bpy module, not an install
 
 
-def _predicts_positions(weights_or_card: Path) -> bool:
-    """Whether a shipped weights file (or its card) is a 3D-position model."""
+def _position_models() -> set[str]:
+    """Names of the shipped 3D-position models (weights file stems)."""
     from motion_core.runtime.weights import load_weights
 
-    weights = weights_or_card.with_suffix(".npz")
-    return weights.is_file() and load_weights(weights).space == "3d"
+    return {p.stem for p in (CORE / "weights").glob("*.npz") if load_weights(p).space == "3d"}
 
 
-def _files(folder: Path, excluded: set[str]) -> list[Path]:
+def _files(
+    folder: Path, excluded: set[str], left_out_weights: set[str] = frozenset()
+) -> list[Path]:
     out = []
     for path in sorted(folder.rglob("*")):
         relative = path.relative_to(folder)
         if relative.parts[0] in excluded or "__pycache__" in relative.parts or not path.is_file():
             continue
         if path.suffix in {".py", ".toml", ".npz", ".md"} and not (
-            relative.parts[0] == "weights" and _predicts_positions(path)
+            relative.parts[0] == "weights" and path.stem in left_out_weights
         ):
             out.append(path)
     return out
@@ -55,7 +56,7 @@ def build(out_dir: Path) -> Path:
         top = Path(manifest["id"])  # one top folder: what a legacy add-on zip needs
         for path in _files(ADDON, ADDON_EXCLUDED):
             archive.write(path, (top / path.relative_to(ADDON)).as_posix())
-        for path in _files(CORE, CORE_EXCLUDED):
+        for path in _files(CORE, CORE_EXCLUDED, _position_models()):
             archive.write(
                 path, (top / "vendor" / "motion_core" / path.relative_to(CORE)).as_posix()
             )

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import bpy
 
-from blender_addon import batch
+from blender_addon import batch, session
 from motion_core import runtime
 from motion_core.protocol import HORIZONS_MS
 from motion_core.root_motion import rows_to_absolute
@@ -33,7 +33,7 @@ WALK_SECONDS, CUT_SECONDS = 6.0, 4.0
 def default_model(skeleton: str = "h36m") -> str:
     """The best-measured shipped angle model for the skeleton (DGCN, then CHA), else a
     baseline."""
-    for family in ("dgcn", "cha"):
+    for family in session.MODEL_FAMILIES:
         if f"{family}-{skeleton}" in runtime.available():
             return family
     return "constant-velocity"

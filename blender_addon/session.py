@@ -31,7 +31,7 @@ from . import actions, ghost, mapping, preferences, rig
 RESULT = "motion_continuation"  # custom property on the armature object
 SUFFIX = ".continued"
 HISTORY_SECONDS = 2.0  # what CHA reads; the root's speed needs ~0.5 s of it
-MODEL_FAMILIES = {"cha": "CHA", "dgcn": "DGCN"}
+MODEL_FAMILIES = {"dgcn": "DGCN", "cha": "CHA"}  # best-measured first
 
 
 class ContinuationError(ValueError):

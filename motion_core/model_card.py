@@ -76,19 +76,15 @@ def primary_metric(weights) -> str:
     return "mpjpe" if weights.space == "3d" else "euler"
 
 
-def _run_label(weights) -> str:
-    """A table row's label: 'dense: preset `cpu-short`, 1,562,015 parameters, best at ...'."""
+def _ablation_arm(weights) -> tuple[str, str]:
+    """('dense' or 'residual', 'preset `cpu-short`, 1,562,015 parameters, best at ...')."""
     extra = weights.meta["extra"]
-    parts = [f"preset `{extra['preset']}`"]
-    if extra["kind"] != "cha":
-        parts.append(f"{models.dgcn_parameter_count(weights.config):,} parameters")
-    parts.append(
-        f"best at step {extra['steps']} ({float(extra['wall_seconds']) / 60:.0f} min),"
+    details = (
+        f"preset `{extra['preset']}`, {models.dgcn_parameter_count(weights.config):,} parameters,"
+        f" best at step {extra['steps']} ({float(extra['wall_seconds']) / 60:.0f} min),"
         f" validation {extra['best_validation']:.4f}"
     )
-    if extra["kind"] == "cha":
-        return f"{weights.name}: " + ", ".join(parts)
-    return ("dense: " if weights.config["dense"] else "residual: ") + ", ".join(parts)
+    return ("dense" if weights.config["dense"] else "residual"), details
 
 
 def _whole_run(curve: Path | None) -> str:
@@ -100,39 +96,43 @@ def _whole_run(curve: Path | None) -> str:
 
 
 def ablation_section(
-    weights, predictor, curve: Path | None, other_path: Path, other_curve: Path | None,
+    weights, result: dict, curve: Path | None, other_path: Path, other_curve: Path | None,
     data_root: Path,
 ) -> list[str]:  # fmt: skip
-    """This model beside another run on its primary metric, averaged over the evaluable actions."""
+    """This DGCN (its protocol ``result`` on its primary metric) beside another DGCN run,
+    averaged over the evaluable actions."""
     other = load_weights(other_path)
-    metric = primary_metric(weights)
+    metric = result["metric"]
+    for w in (weights, other):
+        if w.meta["extra"]["kind"] not in ("dgcn", "dgcn3d"):
+            raise ValueError(f"{w.name}: the ablation sets DGCN runs side by side, not {w.model}")
     if (other.skeleton, primary_metric(other)) != (weights.skeleton, metric):
         raise ValueError(f"{other_path} is not a {weights.skeleton} {metric} model")
-    rows, horizons, runs = {}, [], []
-    for w, p, c in ((weights, predictor, curve), (other, runtime.from_weights(other), other_curve)):
-        result = protocol.evaluate(p.predict, w.skeleton, metric, data_root, model_name=w.name)
-        horizons = [str(h) for h in result["horizons_ms"]]
-        label = _run_label(w)
-        rows[label] = {h: np.mean([v[h] for v in result["actions"].values()]) for h in horizons}
+    other_result = protocol.evaluate(
+        runtime.from_weights(other).predict, other.skeleton, metric, data_root,
+        model_name=other.name,
+    )  # fmt: skip
+    rows, runs = {}, []
+    for w, r, c in ((weights, result, curve), (other, other_result, other_curve)):
+        arm, details = _ablation_arm(w)
+        rows[f"{arm}: {details}"] = {str(h): v for h, v in r["average"].items()}
         conditions = w.meta["extra"].get("conditions", "conditions not recorded")
-        runs.append(f"- {label.split(':')[0]}: {_whole_run(c)}; {conditions}.")
+        runs.append(f"- {arm}: {_whole_run(c)}; {conditions}.")
     lines = [
         f"## Ablation: dense against residual GCN ({metric}, average over the evaluable actions)",
         "",
     ]
-    lines += _table(rows, horizons, 1 if metric == "mpjpe" else 2)
+    lines += _table(rows, [str(h) for h in result["horizons_ms"]], 1 if metric == "mpjpe" else 2)
     lines += ["", "The runs (same data, steps, batch and learning-rate schedule):", "", *runs]
     if other_curve is not None:
         lines += ["", "The other run's learning curve:", ""] + curve_section(other_curve)[2:]
     return lines + [""]
 
 
-def metric_section(predictor, weights, metric: str, data_root: Path) -> list[str]:
-    dataset = weights.skeleton
+def metric_section(weights, model: dict, data_root: Path) -> list[str]:
+    """The card's tables for one metric, from the model's protocol result ``model``."""
+    dataset, metric = weights.skeleton, model["metric"]
     kind = weights.meta["extra"].get("kind", weights.model)
-    model = protocol.evaluate(
-        predictor.predict, dataset, metric, data_root, model_name=weights.name
-    )
     zero = protocol.evaluate(
         baselines.zero_velocity, dataset, metric, data_root, model_name="zero-velocity"
     )
@@ -216,11 +216,19 @@ def card(
     metrics = [primary_metric(weights)] + (
         ["mpjpe"] if weights.space != "3d" and dataset == "h36m" else []
     )
-    for metric in metrics:
-        lines += metric_section(predictor, weights, metric, data_root)
+    results = {
+        metric: protocol.evaluate(
+            predictor.predict, dataset, metric, data_root, model_name=weights.name
+        )
+        for metric in metrics
+    }
+    for result in results.values():
+        lines += metric_section(weights, result, data_root)
     lines += curve_section(curve)
     if ablation is not None:
-        lines += ablation_section(weights, predictor, curve, ablation, ablation_curve, data_root)
+        lines += ablation_section(
+            weights, results[metrics[0]], curve, ablation, ablation_curve, data_root
+        )
     return "\n".join(lines) + "\n"
 
 
