@@ -19,7 +19,7 @@ $(VENV42)/.installed: pyproject.toml
 	touch $@
 
 demo: $(VENV)/.installed
-	$(PY) -m blender_addon.demo
+	$(PY) -m motion_cli.demo
 
 test: $(VENV)/.installed $(VENV42)/.installed
 	$(VENV)/bin/ruff check .

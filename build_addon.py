@@ -21,9 +21,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent
 ADDON = ROOT / "blender_addon"
 CORE = ROOT / "motion_core"
-# motion_core modules the add-on never runs: training, torch models, CLIs that need tqdm.
-CORE_EXCLUDED = {"train.py", "export.py", "evaluate.py", "demo.py", "models"}
-ADDON_EXCLUDED = {"batch.py"}  # the headless command line needs the bpy module, not an install
+# motion_core modules the add-on never runs: training, torch models, the command lines
+# (they need tqdm or torch). The batch and the demo live in motion_cli, outside the add-on.
+CORE_EXCLUDED = {"train.py", "export.py", "evaluate.py", "model_card.py", "models"}
 
 
 def _position_models() -> set[str]:
@@ -54,7 +54,7 @@ def build(out_dir: Path) -> Path:
     zip_path = out_dir / f"{manifest['id']}-{manifest['version']}.zip"
     with zipfile.ZipFile(zip_path, "w", zipfile.ZIP_DEFLATED) as archive:
         top = Path(manifest["id"])  # one top folder: what a legacy add-on zip needs
-        for path in _files(ADDON, ADDON_EXCLUDED):
+        for path in _files(ADDON, set()):
             archive.write(path, (top / path.relative_to(ADDON)).as_posix())
         for path in _files(CORE, CORE_EXCLUDED, _position_models()):
             archive.write(

@@ -11,7 +11,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from blender_addon import batch, render  # noqa: E402
+from motion_cli import batch, render  # noqa: E402
 from motion_core import datasets  # noqa: E402
 from motion_core.root_motion import rows_to_absolute  # noqa: E402
 from motion_core.runtime.weights import load_weights  # noqa: E402
@@ -180,7 +180,7 @@ print("INSTALL-OK")
 
 
 def test_demo_continues_the_generated_walk(tmp_path, capsys):
-    from blender_addon import demo
+    from motion_cli import demo
 
     assert demo.main(["--out", str(tmp_path), "--no-render"]) == 0
     printed = capsys.readouterr().out

@@ -1,8 +1,8 @@
 """Headless batch predictions with rendered comparisons.
 
-    python -m blender_addon.batch INPUT... --out DIR [--cut FRAME | --cut-fraction F]
+    python -m motion_cli.batch INPUT... --out DIR [--cut FRAME | --cut-fraction F]
         [--horizon SECONDS] [--model NAME] [--mapping auto|PRESET] [--no-render]
-    blender -b -P blender_addon/batch.py -- INPUT... --out DIR ...
+    blender -b -P motion_cli/batch.py -- INPUT... --out DIR ...
 
 Inputs: ``.blend`` files (the first armature with an action is continued),
 ``.bvh`` files (Blender's bundled importer, at the file's own frame rate), and
@@ -27,13 +27,14 @@ import time
 import traceback
 from pathlib import Path
 
-if __package__ in (None, ""):  # run as a script: blender -b -P blender_addon/batch.py
+if __package__ in (None, ""):  # run as a script: blender -b -P motion_cli/batch.py
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import bpy  # noqa: E402
 import numpy as np  # noqa: E402
 
-from blender_addon import ghost, mapping, render, session  # noqa: E402
+from blender_addon import ghost, mapping, session
+from motion_cli import render  # noqa: E402
 
 DATASET_SUFFIXES = (".txt", ".txt.gz")
 STRIP_FRAMES = 5
@@ -43,7 +44,7 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     if argv is None:
         argv = sys.argv[sys.argv.index("--") + 1 :] if "--" in sys.argv else sys.argv[1:]
     parser = argparse.ArgumentParser(
-        prog="python -m blender_addon.batch", description=__doc__.split("\n")[0]
+        prog="python -m motion_cli.batch", description=__doc__.split("\n")[0]
     )
     parser.add_argument(
         "inputs", nargs="+", type=Path, help=".blend, .bvh or data-set .txt[.gz] files"

@@ -1,6 +1,6 @@
 """The README's main job: continue a generated walk in Blender and compare with the truth.
 
-    python -m blender_addon.demo [--take PATH] [--out DIR] [--model NAME] [--no-render]
+    python -m motion_cli.demo [--take PATH] [--out DIR] [--model NAME] [--no-render]
 
 Without ``--take`` it builds the embedded default: an H3.6M-skeleton rig with a
 6 s keyframed walk cycle the project generates (no data set needed), saved as
@@ -20,7 +20,8 @@ from pathlib import Path
 
 import bpy
 
-from blender_addon import batch, session
+from blender_addon import session
+from motion_cli import batch
 from motion_core import runtime
 from motion_core.protocol import HORIZONS_MS
 from motion_core.root_motion import rows_to_absolute
@@ -76,7 +77,7 @@ def error_table(errors: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
-        prog="python -m blender_addon.demo", description=__doc__.split("\n")[0]
+        prog="python -m motion_cli.demo", description=__doc__.split("\n")[0]
     )
     parser.add_argument(
         "--take", type=Path, help="a .blend, .bvh or H3.6M / CMU file instead of the generated walk"
