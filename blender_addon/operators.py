@@ -13,18 +13,14 @@ def _targets(context) -> list[bpy.types.Object]:
     return chosen
 
 
-def _settings_args(context) -> tuple:
-    settings = context.scene.motion_continuation
-    scene = context.scene
-    return (
-        settings.model, settings.cut(scene), settings.horizon_seconds(scene),
-        settings.root_motion, settings.blend_frames, settings.skeleton, settings.pad_history,
-    )  # fmt: skip
+def _settings(context) -> session.ContinuationSettings:
+    """The panel's settings as the one value the core takes (checked when made)."""
+    return context.scene.motion_continuation.continuation_settings(context.scene)
 
 
-def _report_result(operator, result) -> None:
+def _report_result(operator, obj, result) -> None:
     for warning in result.warnings:
-        operator.report({"WARNING"}, warning)
+        operator.report({"WARNING"}, f"{obj.name}: {warning}")
     error = (
         f"; error vs. the take {result.mean_error_mm:.0f} mm "
         f"({result.error_scene.mean():.3f} scene units) over {len(result.error_mm)} frames"
@@ -32,7 +28,7 @@ def _report_result(operator, result) -> None:
         else ""
     )
     keyed = f"{len(result.frames)} frames predicted with {result.model}"
-    operator.report({"INFO"}, f"{result.action.name}: {keyed}{error}")
+    operator.report({"INFO"}, f"{obj.name}: {result.action.name}: {keyed}{error}")
 
 
 class MOTION_OT_continue_motion(bpy.types.Operator):
@@ -54,24 +50,23 @@ class MOTION_OT_continue_motion(bpy.types.Operator):
             return {"CANCELLED"}
         wm = context.window_manager
         wm.progress_begin(0.0, 1.0)
+
+        def progress(fraction, text):
+            wm.progress_update(fraction)
+            _status(context, f"Continue Motion: {text}")
+
         try:
-            for i, obj in enumerate(targets):
-
-                def progress(fraction, text, i=i, obj=obj):
-                    wm.progress_update((i + fraction) / len(targets))
-                    _status(context, f"Continue Motion: {obj.name}: {text}")
-
-                try:
-                    result = session.continue_armature(
-                        obj, context.scene, *_settings_args(context), progress=progress
-                    )
-                except session.ContinuationError as error:
-                    self.report({"ERROR"}, f"{obj.name}: {error}")
-                    return {"CANCELLED"}
-                _report_result(self, result)
+            results = session.continue_armatures(
+                targets, context.scene, _settings(context), progress
+            )
+        except session.ContinuationError as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
         finally:
             wm.progress_end()
             _status(context, None)
+        for obj, result in zip(targets, results, strict=True):
+            _report_result(self, obj, result)
         return {"FINISHED"}
 
     # ---- long horizons: pass by pass, Esc cancels before anything is written ----
@@ -81,8 +76,14 @@ class MOTION_OT_continue_motion(bpy.types.Operator):
             or context.scene.motion_continuation.horizon_seconds(context.scene) <= 1.0
         ):
             return self.execute(context)
-        self._queue = _targets(context)
-        self._plan = self._steps = None
+        try:  # every target is checked and read before any prediction runs
+            targets = _targets(context)
+            self._plans = [session.prepare(o, context.scene, _settings(context)) for o in targets]
+        except session.ContinuationError as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        self._continuations = []
+        self._steps = None
         wm = context.window_manager
         self._timer = wm.event_timer_add(0.01, window=context.window)
         wm.modal_handler_add(self)
@@ -96,28 +97,27 @@ class MOTION_OT_continue_motion(bpy.types.Operator):
             return {"CANCELLED"}
         if event.type != "TIMER":
             return {"PASS_THROUGH"}
+        plan = self._plans[len(self._continuations)]
+        self._steps = self._steps or session.predict_steps(plan)
         try:
-            if self._steps is None:
-                if not self._queue:
-                    self._finish(context)
-                    return {"FINISHED"}
-                obj = self._queue.pop(0)
-                self._plan = session.prepare(obj, context.scene, *_settings_args(context))
-                self._steps = session.predict_steps(self._plan)
-            try:
-                done = next(self._steps)
-                context.window_manager.progress_update(done)
-                _status(
-                    context, f"Continue Motion: {self._plan.obj.name}: {done:.0%} (Esc cancels)"
-                )
-            except StopIteration as finished:
-                _report_result(self, session.commit(self._plan, finished.value))
-                self._steps = None
+            done = next(self._steps)
+            context.window_manager.progress_update(done)
+            _status(context, f"Continue Motion: {plan.obj.name}: {done:.0%} (Esc cancels)")
+            return {"RUNNING_MODAL"}
+        except StopIteration as finished:
+            self._continuations.append(finished.value)
+            self._steps = None
+        if len(self._continuations) < len(self._plans):
+            return {"RUNNING_MODAL"}
+        self._finish(context)
+        try:
+            results = session.commit_all(self._plans, self._continuations)
         except session.ContinuationError as error:
-            self._finish(context)
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}
-        return {"RUNNING_MODAL"}
+        for plan, result in zip(self._plans, results, strict=True):
+            _report_result(self, plan.obj, result)
+        return {"FINISHED"}
 
     def _finish(self, context):
         wm = context.window_manager

@@ -42,7 +42,7 @@ class VIEW3D_PT_motion_continuation(bpy.types.Panel):
         row.prop(settings, "horizon")
         row.prop(settings, "horizon_unit", text="")
         layout.prop(settings, "root_motion")
-        layout.prop(settings, "blend_frames")
+        layout.prop(settings, "blend_seconds")
         layout.prop(settings, "pad_history")
         if obj is None or obj.type != "ARMATURE":
             layout.label(text="Select an armature", icon="INFO")

@@ -2,6 +2,12 @@
 
 import bpy
 
+from motion_core.continuation import (
+    MAX_BLEND_SECONDS,
+    MAX_HORIZON_SECONDS,
+    ContinuationSettings,
+)
+
 from . import preferences
 
 ROOT_ITEMS = [
@@ -24,23 +30,23 @@ class MotionSettings(bpy.types.PropertyGroup):
     )
     cut_frame: bpy.props.IntProperty(name="Cut frame", default=1, description="Last observed frame")
     horizon: bpy.props.FloatProperty(
-        name="Horizon", default=1.0, min=0.04, soft_max=4.0,
+        name="Horizon", default=1.0, min=0.01, max=MAX_HORIZON_SECONDS, soft_max=10.0,
         description="How far to predict; quality falls past about 1 s",
-    )  # fmt: skip
+    )
     horizon_unit: bpy.props.EnumProperty(name="Unit", items=HORIZON_UNITS, default="SECONDS")
     root_motion: bpy.props.EnumProperty(name="Root motion", items=ROOT_ITEMS, default="continue")
-    blend_frames: bpy.props.IntProperty(
-        name="Blend frames", default=3, min=0, max=12,
-        description="25 Hz frames over which the prediction eases in from the observed motion",
-    )  # fmt: skip
+    blend_seconds: bpy.props.FloatProperty(
+        name="Seam blend", default=0.12, min=0.0, max=MAX_BLEND_SECONDS, unit="TIME_ABSOLUTE",
+        description="How long the prediction eases in from the observed motion",
+    )
     pad_history: bpy.props.BoolProperty(
         name="Pad short history", default=False,
         description="When the take is shorter than the model needs, repeat its first pose (warns)",
-    )  # fmt: skip
+    )
     show_error_lines: bpy.props.BoolProperty(
         name="Error lines", default=False,
         description="Draw a line from each predicted joint to the true one in the viewport",
-    )  # fmt: skip
+    )
 
     def cut(self, scene) -> int:
         return scene.frame_current if self.use_current_frame else self.cut_frame
@@ -49,6 +55,15 @@ class MotionSettings(bpy.types.PropertyGroup):
         if self.horizon_unit == "SECONDS":
             return self.horizon
         return self.horizon * scene.render.fps_base / scene.render.fps
+
+    def continuation_settings(self, scene) -> ContinuationSettings:
+        """The one settings value the core takes; raises ContinuationError if unusable."""
+        return ContinuationSettings(
+            model=self.model, cut_frame=self.cut(scene),
+            horizon_seconds=self.horizon_seconds(scene), root_motion=self.root_motion,
+            blend_seconds=self.blend_seconds, skeleton=self.skeleton,
+            pad_history=self.pad_history,
+        )
 
 
 def register():

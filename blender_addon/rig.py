@@ -9,11 +9,11 @@ arrays and back:
   in).
 * :func:`read_motion` samples the *evaluated* pose (actions, NLA, drivers and
   constraints, the object's own animation) at any fractional scene frames;
-  :func:`read_history` picks the 25 Hz instants that end at the cut, whatever
-  the scene's ``fps`` / ``fps_base``. Canonical data are in world space: moving
-  the armature object moves the motion.
-* :func:`write_motion` turns 25 Hz canonical motion (its first frame at the
-  cut) into keys at every whole scene frame from the cut to the end of the
+  :class:`motion_core.timing.ModelClock` says which instants a model's rows
+  are, whatever the scene's ``fps`` / ``fps_base``. Canonical data are in world
+  space: moving the armature object moves the motion.
+* :func:`write_motion` turns canonical motion at a model's rate (its first row at
+  the cut) into keys at every whole scene frame from the cut to the end of the
   motion, in each bone's own rotation mode, continuous with the pose at the
   cut, in a new action; the user's action is not touched. Every bone gets
   location, rotation and scale keys, so the new action fully defines the pose:
@@ -38,9 +38,9 @@ import bpy
 import numpy as np
 
 from motion_core import retarget
-from motion_core.datasets import MODEL_FPS
 from motion_core.retarget import CanonicalMotion, RigBinding
 from motion_core.skeleton import Skeleton
+from motion_core.timing import ModelClock
 
 from . import actions
 from .mapping import mapping_for, validate_mapping
@@ -93,8 +93,19 @@ class RigLayout:
 def _check_armature(obj) -> None:
     if obj is None or obj.type != "ARMATURE":
         raise ValueError("select an armature object (the character's skeleton)")
-    scale = np.array(obj.matrix_world.to_scale())
-    if np.ptp(scale) > 1e-4 * np.max(np.abs(scale)):
+    world = np.array(obj.matrix_world)[:3, :3]
+    scale = np.linalg.norm(world, axis=0)
+    if scale.min() < 1e-8:
+        raise ValueError(
+            f"{obj.name} has zero scale on an axis ({', '.join(f'{s:.3g}' for s in scale)}): "
+            "give the object a non-zero scale"
+        )
+    if np.linalg.det(world) < 0:
+        raise ValueError(
+            f"{obj.name} is mirrored (a negative scale): the prediction would flip its left "
+            "and right; make its scale positive (and apply it) first"
+        )
+    if np.ptp(scale) > 1e-4 * np.max(scale):
         raise ValueError(
             f"{obj.name} is scaled unevenly ({', '.join(f'{s:.3g}' for s in scale)}); "
             "apply its scale (Object > Apply > Scale) first"
@@ -148,19 +159,6 @@ def read_motion(
     return retarget.canonical_from_world_pose(binding, world)
 
 
-def read_history(
-    obj: bpy.types.Object,
-    binding: RigBinding,
-    cut_frame: float,
-    count: int,
-    scene: bpy.types.Scene | None = None,
-) -> CanonicalMotion:
-    """The ``count`` 25 Hz samples that end at ``cut_frame`` (the last one at the cut)."""
-    scene = scene or bpy.context.scene
-    frames = retarget.history_frames(cut_frame, count, scene_fps(scene))
-    return read_motion(obj, binding, frames, scene)
-
-
 @dataclass(frozen=True)
 class _PoseChannels:
     """Every pose bone's channels and basis at one frame, in pose-bone order."""
@@ -203,13 +201,15 @@ def write_motion(
     binding: RigBinding,
     motion: CanonicalMotion,
     cut_frame: float,
+    rate_hz: float,
     action_name: str | None = None,
     scene: bpy.types.Scene | None = None,
 ) -> bpy.types.Action:
-    """Key 25 Hz canonical ``motion`` (``motion[0]`` at ``cut_frame``) into a new action.
+    """Key canonical ``motion`` (rows at ``rate_hz``, ``motion[0]`` at ``cut_frame``) into
+    a new action.
 
     Returns the action, not assigned (:func:`blender_addon.actions.assign`). Keys sit at
-    every whole frame from the cut to ``cut_frame + (len(motion) - 1)`` 25 Hz steps.
+    every whole frame from the cut to the time of the last row.
     """
     _check_armature(obj)
     if len(motion) < 2:
@@ -217,10 +217,10 @@ def write_motion(
     if not (np.all(np.isfinite(motion.expmaps)) and np.all(np.isfinite(motion.root_positions))):
         raise ValueError("the motion to key holds NaN or infinite values; nothing was written")
     scene = scene or bpy.context.scene
-    fps = scene_fps(scene)
-    frames = retarget.key_frames(cut_frame, len(motion) - 1, fps)
+    clock = ModelClock(rate_hz, scene_fps(scene))
+    frames = clock.key_frames(cut_frame, len(motion) - 1)
     sampled = retarget.resample_motion(
-        motion, np.arange(len(motion)), (frames - cut_frame) * MODEL_FPS / fps
+        motion, np.arange(len(motion)), clock.rows_at(cut_frame, frames)
     )
     layout = RigLayout.of(obj)
     held = _pose_channels_at(obj, scene, cut_frame)

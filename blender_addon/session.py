@@ -1,13 +1,15 @@
-"""One Continue Motion run on one armature, and its Apply / Discard, in bpy terms.
+"""The Blender side of one core call: Continue Motion on armatures, and Apply / Discard.
 
-The operators call these; so do the batch command line and the tests. The
-flow: bind the armature to the skeleton its bone names map to, sample its
-evaluated pose at the 25 Hz instants up to the cut, code the root the data
-set's way, call :func:`motion_core.continuation.continue_motion`, key the
-prediction into a new action ``<take>.continued`` (the user's keys up to the
-cut, the prediction after), show the ghost, and measure the error against the
-take's own continuation. The user's action is never modified, and nothing in
-the scene changes before every check has passed.
+The operators call these; so do the batch command line and the tests. For each
+armature, :func:`prepare` checks the scene, binds the armature to a canonical
+skeleton, picks the predictor and reads the history at the model's own instants
+(:class:`motion_core.timing.ModelClock`); :func:`predict_steps` is the core call
+(:func:`motion_core.continuation.continue_motion_steps`, canonical motion in and
+out); :func:`commit` keys the continuation into a new action ``<take>.continued``
+(the user's keys up to the cut, the prediction after), shows the ghost and
+measures the error against the take's own continuation. :func:`continue_armatures`
+prepares every target before it commits any, so a bad target changes nothing.
+The user's action is never modified.
 """
 
 from __future__ import annotations
@@ -18,25 +20,25 @@ from dataclasses import dataclass, field
 import bpy
 import numpy as np
 
-from motion_core import runtime
-from motion_core.continuation import continue_motion_steps, run_steps
-from motion_core.kinematics import forward_kinematics
-from motion_core.retarget import CanonicalMotion
-from motion_core.root_motion import absolute_to_rows
-from motion_core.rotations import expmap_to_rotmat, rotmat_to_expmap
+from motion_core.continuation import (
+    HISTORY_SECONDS,
+    Continuation,
+    ContinuationError,
+    ContinuationSettings,
+    continue_motion_steps,
+    joint_error,
+    model_rate,
+    resolve_predictor,
+    run_steps,
+)
+from motion_core.retarget import CanonicalMotion, RigBinding
 from motion_core.skeleton import SKELETONS, get_skeleton
+from motion_core.timing import ModelClock
 
 from . import actions, ghost, mapping, preferences, rig
 
 RESULT = "motion_continuation"  # custom property on the armature object
 SUFFIX = ".continued"
-HISTORY_SECONDS = 2.0  # what CHA reads; the root's speed needs ~0.5 s of it
-MODEL_FAMILIES = {"dgcn": "DGCN", "cha": "CHA"}  # best-measured first
-
-
-class ContinuationError(ValueError):
-    """Input that cannot be continued; the message says what to do. Nothing was changed."""
-
 
 @dataclass
 class Result:
@@ -45,7 +47,8 @@ class Result:
     skeleton: str
     cut_frame: int
     frames: np.ndarray  # scene frames keyed after the cut
-    error_mm: np.ndarray | None = None  # per 25 Hz frame, canonical mm
+    error_seconds: np.ndarray | None = None  # time after the cut of each error sample
+    error_mm: np.ndarray | None = None  # canonical mm, per row of the model after the cut
     error_scene: np.ndarray | None = None  # the same in scene units
     warnings: list[str] = field(default_factory=list)
 
@@ -71,29 +74,6 @@ def choose_skeleton(obj: bpy.types.Object, wanted: str = "AUTO") -> str:
     return best
 
 
-def resolve_model(choice: str, skeleton: str, extra_folders=()) -> runtime.Predictor:
-    """A menu choice -> predictor: a family (``cha``) takes the skeleton's weights
-    (``cha-h36m``); anything else is a name or file :func:`runtime.load` knows."""
-    name = f"{choice}-{skeleton}" if choice in MODEL_FAMILIES else choice
-    try:
-        predictor = runtime.load(name, extra_folders)
-    except KeyError:
-        raise ContinuationError(
-            f"no {MODEL_FAMILIES.get(choice, choice)} weights for the {skeleton} skeleton are "
-            f"installed ({name}.npz); pick another model"
-        ) from None
-    except runtime.WeightsError as error:
-        raise ContinuationError(f"cannot use the weights file: {error}") from None
-    if skeleton not in predictor.skeletons:
-        raise ContinuationError(
-            f"{predictor.name} is for the {'/'.join(predictor.skeletons)} skeleton and this rig "
-            f"maps to {skeleton}: pick a {skeleton} model"
-        )
-    if predictor.output != "expmap":
-        raise ContinuationError(f"{predictor.name} predicts joint positions; pick an angle model")
-    return predictor
-
-
 def _source_action(obj: bpy.types.Object) -> bpy.types.Action:
     """The user's take: the original behind a previous result, else the assigned action."""
     animation = obj.animation_data
@@ -107,131 +87,121 @@ def _source_action(obj: bpy.types.Object) -> bpy.types.Action:
     return animation.action
 
 
-def motion_to_rows(motion: CanonicalMotion, skeleton_name: str) -> tuple[np.ndarray, tuple]:
-    """Canonical motion with an absolute root -> data-set rows (the root coded the
-    data set's way) and the first frame's root pose (position mm, rotation)."""
-    rows = absolute_to_rows(motion.frames, get_skeleton(skeleton_name))
-    start_rotation = expmap_to_rotmat(motion.expmaps[0, 0]).T  # column form
-    return rows, (motion.root_positions[0], start_rotation)
-
-
-def rows_to_motion(
-    frames: np.ndarray, positions: np.ndarray, rotations: np.ndarray
-) -> CanonicalMotion:
-    """Predicted rows plus their absolute root trajectory -> canonical motion."""
-    expmaps = frames[:, 3:].reshape(len(frames), -1, 3).copy()
-    expmaps[:, 0] = rotmat_to_expmap(rotations.swapaxes(-1, -2))
-    return CanonicalMotion(positions.copy(), expmaps)
-
-
-def _check_finite(obj, motion: CanonicalMotion) -> None:
-    if not (np.all(np.isfinite(motion.expmaps)) and np.all(np.isfinite(motion.root_positions))):
+def _take_range(obj: bpy.types.Object, action: bpy.types.Action) -> tuple[float, float]:
+    """First and last keyed frame of the take; refuses a take without keys."""
+    if not any(len(curve.keyframe_points) for curve in actions.fcurves_of(action, obj)):
         raise ContinuationError(
-            f"{obj.name}'s pose has NaN or infinite values before the cut: fix those keys"
+            f"{obj.name}'s action {action.name} has no keys: key a take on it first"
         )
+    return actions.frame_range(action)
 
 
 @dataclass
 class Plan:
-    """Everything a continuation needs, gathered and checked; nothing written yet."""
+    """Everything one armature's continuation needs, gathered and checked; nothing written."""
 
     obj: bpy.types.Object
     scene: bpy.types.Scene
     source: bpy.types.Action
-    predictor: runtime.Predictor
-    binding: object
-    motion: CanonicalMotion  # the 25 Hz history, absolute root
-    rows: np.ndarray  # the same as data-set rows
-    start: tuple  # the history's first root pose
-    cut_frame: int
-    horizon: int  # 25 Hz frames
-    root_motion: str
-    blend_frames: int
+    settings: ContinuationSettings
+    predictor: object  # motion_core.runtime.Predictor
+    binding: RigBinding
+    clock: ModelClock
+    history: CanonicalMotion  # rows at the model's rate, the last at the cut; absolute root
+    horizon: int  # rows after the cut
+    end_frame: float  # the take's last key
     warnings: list[str]
 
 
 def prepare(
-    obj: bpy.types.Object, scene: bpy.types.Scene, model: str, cut_frame: int,
-    horizon_seconds: float, root_motion: str = "continue", blend_frames: int = 3,
-    skeleton: str = "AUTO", pad_history: bool = False,
-) -> Plan:  # fmt: skip
+    obj: bpy.types.Object, scene: bpy.types.Scene, settings: ContinuationSettings
+) -> Plan:
     """Check the input and read the history; raises :class:`ContinuationError`."""
     if obj is None or obj.type != "ARMATURE":
         raise ContinuationError("select an armature (the character's skeleton) to continue")
     source = _source_action(obj)
-    skeleton_name = choose_skeleton(obj, skeleton)
-    predictor = resolve_model(model, skeleton_name, preferences.extra_weights_folders())
-    fps = rig.scene_fps(scene)
-    start_frame = actions.frame_range(source)[0]
-    history_count = int(round(HISTORY_SECONDS * 25))
-    warnings = []
-    available = int(np.floor((cut_frame - start_frame) * 25 / fps)) + 1
-    needed = max(predictor.min_history, 2)
-    if available < needed and not pad_history:
+    start_frame, end_frame = _take_range(obj, source)
+    cut = settings.cut_frame
+    if not start_frame <= cut <= end_frame:
         raise ContinuationError(
-            f"{predictor.name} needs {needed / 25:.1f} s of history before the cut and the take "
-            f"has {max(available, 0) / 25:.2f} s: move the cut later or turn on 'Pad short history'"
+            f"the cut (frame {cut}) is outside {obj.name}'s take (frames {start_frame:g}-"
+            f"{end_frame:g}): put the playhead or the cut frame inside the take"
         )
-    if available < history_count:
-        warnings.append(f"history padded: only {max(available, 0) / 25:.2f} s before the cut")
-    if horizon_seconds > 1.0 + 1e-6:
+    skeleton_name = choose_skeleton(obj, settings.skeleton)
+    predictor = resolve_predictor(
+        settings.model, skeleton_name, preferences.extra_weights_folders()
+    )
+    clock = ModelClock(model_rate(predictor, skeleton_name), rig.scene_fps(scene))
+    count = clock.rows_in(HISTORY_SECONDS)
+    available = clock.rows_between(start_frame, cut)
+    needed = max(predictor.min_history, 2)
+    if available < needed and not settings.pad_history:
+        raise ContinuationError(
+            f"{predictor.name} needs {clock.seconds(needed):.2f} s of history before the cut and "
+            f"the take has {clock.seconds(available - 1):.2f} s: move the cut later or turn on "
+            "'Pad short history'"
+        )
+    warnings = []
+    if available < count:
+        warnings.append(f"history padded: only {clock.seconds(available - 1):.2f} s before the cut")
+    if settings.horizon_seconds > 1.0 + 1e-6:
         warnings.append("past about 1 s, predictions lose quality")
     try:
         binding = rig.bind(obj, get_skeleton(skeleton_name))
     except (mapping.MappingError, ValueError) as error:
         raise ContinuationError(str(error)) from None
     # Sample only inside the take; repeat its first pose where history is short.
-    instants = cut_frame - (np.arange(history_count)[::-1] * fps / 25.0)
-    motion = rig.read_motion(obj, binding, np.maximum(instants, start_frame), scene)
-    _check_finite(obj, motion)
-    rows, start = motion_to_rows(motion, skeleton_name)
-    horizon = max(1, int(round(horizon_seconds * 25)))
-    return Plan(obj, scene, source, predictor, binding, motion, rows, start, int(cut_frame),
-                horizon, root_motion, blend_frames, warnings)  # fmt: skip
+    instants = np.maximum(clock.history_instants(cut, count), start_frame)
+    history = rig.read_motion(obj, binding, instants, scene)
+    if not (np.all(np.isfinite(history.expmaps)) and np.all(np.isfinite(history.root_positions))):
+        raise ContinuationError(
+            f"{obj.name}'s pose has NaN or infinite values before the cut: fix those keys"
+        )
+    horizon = clock.rows_in(settings.horizon_seconds)
+    return Plan(obj, scene, source, settings, predictor, binding, clock, history, horizon,
+                end_frame, warnings)
 
 
 def predict_steps(plan: Plan):
-    """Predict pass by pass: yields the fraction done, returns the Continuation."""
+    """The core call, pass by pass: yields the fraction done, returns the Continuation."""
     return continue_motion_steps(
-        plan.rows, plan.predictor, plan.horizon, plan.blend_frames, plan.root_motion, plan.start
+        plan.history, plan.predictor, plan.horizon,
+        blend_rows=int(round(plan.settings.blend_seconds * plan.clock.rate_hz)),
+        root=plan.settings.root_motion, rate_hz=plan.clock.rate_hz,
     )
 
 
-def commit(plan: Plan, result) -> Result:
-    """Key the prediction into ``<take>.continued``, assign it, add the ghost and measure
+def _own_previous_result(obj: bpy.types.Object) -> bpy.types.Action | None:
+    state = obj.get(RESULT)
+    return bpy.data.actions.get(state["action"]) if state else None
+
+
+def commit(plan: Plan, continuation: Continuation) -> Result:
+    """Key the continuation into ``<take>.continued``, assign it, add the ghost and measure
     the error. On any failure the scene is put back as it was and the error re-raised."""
-    obj, scene, source, cut_frame = plan.obj, plan.scene, plan.source, plan.cut_frame
-    observed_root_rotations = expmap_to_rotmat(plan.motion.expmaps[-1:, 0]).swapaxes(-1, -2)
-    predicted = rows_to_motion(
-        np.concatenate([plan.rows[-1:], result.frames]),
-        np.concatenate([plan.motion.root_positions[-1:], result.root_positions]),
-        np.concatenate([observed_root_rotations, result.root_rotations]),
-    )  # fmt: skip
-    name = f"{source.name}{SUFFIX}"
-    stale = bpy.data.actions.get(name)
+    obj, scene, source, clock = plan.obj, plan.scene, plan.source, plan.clock
+    cut = plan.settings.cut_frame
+    stale = _own_previous_result(obj)
     previous = obj.animation_data.action
     made = []
     try:
-        keyed = rig.write_motion(obj, plan.binding, predicted, cut_frame, f"{name}.keys", scene)
+        keyed = rig.write_motion(obj, plan.binding, continuation.motion, cut, clock.rate_hz,
+                                 f"{source.name}{SUFFIX}.keys", scene)
         made.append(keyed)
         continued = source.copy()
         made.append(continued)
-        actions.merge_after_cut(continued, keyed, cut_frame, obj)
+        actions.merge_after_cut(continued, keyed, cut, obj)
         bpy.data.actions.remove(keyed)
         made.remove(keyed)
         actions.assign(obj, continued)
-        fps = rig.scene_fps(scene)
-        end_frame = actions.frame_range(source)[1]
-        last_key = int(np.floor(cut_frame + plan.horizon * fps / 25 + 1e-6))
-        out = Result(continued, plan.predictor.name, plan.binding.skeleton.name, cut_frame,
-                     np.arange(cut_frame + 1, last_key + 1), warnings=plan.warnings)  # fmt: skip
-        truth_instants = cut_frame + np.arange(1, plan.horizon + 1) * fps / 25.0
-        truth_instants = truth_instants[truth_instants <= end_frame + 1e-6]
-        if len(truth_instants):
+        keys = clock.key_frames(cut, plan.horizon)
+        out = Result(continued, continuation.model, plan.binding.skeleton.name, cut,
+                     keys[keys > cut], warnings=[*plan.warnings, *continuation.warnings])
+        truth_rows = np.arange(1, plan.horizon + 1)
+        truth_rows = truth_rows[clock.row_instants(cut, plan.horizon) <= plan.end_frame + 1e-6]
+        if len(truth_rows):
             ghost.ensure_ghost(obj, source, scene)
-            out.error_mm, out.error_scene = measure_error(
-                obj, plan.binding, truth_instants, source, scene
-            )
+            _measure(out, plan, truth_rows)
         else:
             ghost.remove_ghost(obj)
     except Exception:
@@ -239,55 +209,87 @@ def commit(plan: Plan, result) -> Result:
         for action in made:
             bpy.data.actions.remove(action)
         raise
-    # Past the last check: replace the previous result for good.
+    # Past the last check: replace this armature's previous result for good.
     if stale is not None and stale not in (source, continued):
         bpy.data.actions.remove(stale)
-    continued.name = name
+    # Another armature's result of a shared take may hold the name: Blender numbers this one.
+    continued.name = f"{source.name}{SUFFIX}"
     continued.use_fake_user = False
     source.use_fake_user = True  # kept in the file while the result is assigned
     obj[RESULT] = {
         "action": continued.name, "original": source.name, "model": out.model,
-        "skeleton": out.skeleton, "cut_frame": int(cut_frame),
-        "error_mm": [] if out.error_mm is None else [float(e) for e in out.error_mm],
-        "error_scene": [] if out.error_scene is None else [float(e) for e in out.error_scene],
-    }  # fmt: skip
+        "skeleton": out.skeleton, "cut_frame": int(cut),
+        "error_seconds": [] if out.error_seconds is None else out.error_seconds.tolist(),
+        "error_mm": [] if out.error_mm is None else out.error_mm.tolist(),
+        "error_scene": [] if out.error_scene is None else out.error_scene.tolist(),
+    }
     return out
 
 
+def _measure(result: Result, plan: Plan, rows: np.ndarray) -> None:
+    """The error of the keyed result against the take at the model's ``rows`` after the
+    cut (those with finite truth); a take with NaN keys there gets a warning instead."""
+    instants = plan.clock.row_instants(plan.settings.cut_frame, plan.horizon)[rows - 1]
+    predicted = rig.read_motion(plan.obj, plan.binding, instants, plan.scene)
+    with playing(plan.obj, plan.source):
+        truth = rig.read_motion(plan.obj, plan.binding, instants, plan.scene)
+    joints = np.flatnonzero(plan.binding.mapped)
+    error = joint_error(predicted, truth, plan.binding.skeleton, joints)
+    finite = np.isfinite(error)
+    if not finite.all():
+        result.warnings.append(
+            f"the take has NaN or infinite values at {np.count_nonzero(~finite)} of "
+            f"{len(error)} instants after the cut; they are left out of the error"
+        )
+    if finite.any():
+        result.error_seconds = plan.clock.seconds(rows[finite].astype(float))
+        result.error_mm = error[finite]
+        result.error_scene = error[finite] * plan.binding.rig_scale
+
+
 def continue_armature(
-    obj: bpy.types.Object, scene: bpy.types.Scene, model: str, cut_frame: int,
-    horizon_seconds: float, root_motion: str = "continue", blend_frames: int = 3,
-    skeleton: str = "AUTO", pad_history: bool = False, progress=None,
-) -> Result:  # fmt: skip
-    """Continue ``obj``'s take after ``cut_frame`` in one go (see the module docstring);
-    ``progress(fraction, text)`` is called as it goes."""
+    obj: bpy.types.Object, scene: bpy.types.Scene, settings: ContinuationSettings,
+    progress=None,
+) -> Result:
+    """Continue one armature's take (see :func:`continue_armatures`)."""
+    return continue_armatures([obj], scene, settings, progress)[0]
+
+
+def continue_armatures(
+    objects, scene: bpy.types.Scene, settings: ContinuationSettings, progress=None
+) -> list[Result]:
+    """Continue each armature's take after the cut: every one is prepared (checked, its
+    history read) before any is written, so one bad target changes nothing. Results in
+    the order of ``objects``; ``progress(fraction, text)`` is called as it goes."""
     report = progress or (lambda fraction, text: None)
-    report(0.05, "reading the take")
-    plan = prepare(obj, scene, model, cut_frame, horizon_seconds, root_motion, blend_frames,
-                   skeleton, pad_history)  # fmt: skip
-    label = f"predicting {plan.horizon / 25:.2f} s with {plan.predictor.name}"
-    result = run_steps(predict_steps(plan), lambda done: report(0.2 + 0.5 * done, label))
-    report(0.8, "writing keys and comparing with the take")
-    return commit(plan, result)
+    report(0.05, "reading the takes")
+    plans = [prepare(obj, scene, settings) for obj in objects]
+    continuations = []
+    for i, plan in enumerate(plans):
+        seconds = plan.clock.seconds(plan.horizon)
+        label = f"{plan.obj.name}: predicting {seconds:.2f} s with {plan.predictor.name}"
+        start, share = 0.1 + 0.7 * i / len(plans), 0.7 / len(plans)
+        continuations.append(run_steps(predict_steps(plan), _share(report, start, share, label)))
+    report(0.85, "writing keys and comparing with the takes")
+    return commit_all(plans, continuations)
 
 
-def measure_error(
-    obj, binding, instants: np.ndarray, truth_action, scene
-) -> tuple[np.ndarray, np.ndarray]:
-    """Per-frame MPJPE between the action ``obj`` plays now and ``truth_action``, both
-    sampled at the scene ``instants``: the mapped joints of the canonical skeleton,
-    root zeroed, in canonical mm and in scene units. -> (T,), (T,)."""
-    predicted = rig.read_motion(obj, binding, instants, scene)
-    with playing(obj, truth_action):
-        truth = rig.read_motion(obj, binding, instants, scene)
-    skeleton = binding.skeleton
-    joints = np.flatnonzero(binding.mapped)
-    error = np.linalg.norm(
-        forward_kinematics(predicted.frames, skeleton, zero_root=True)[:, joints]
-        - forward_kinematics(truth.frames, skeleton, zero_root=True)[:, joints],
-        axis=-1,
-    ).mean(-1)
-    return error, error * binding.rig_scale
+def _share(report, start: float, share: float, label: str):
+    """``report`` for one part of the work: fraction ``done`` of it -> the whole's fraction."""
+    return lambda done: report(start + share * done, label)
+
+
+def commit_all(plans: list[Plan], continuations: list[Continuation]) -> list[Result]:
+    """Commit every plan; if one fails, the ones already committed are taken back."""
+    results = []
+    try:
+        for plan, continuation in zip(plans, continuations, strict=True):
+            results.append(commit(plan, continuation))
+    except Exception:
+        for plan in plans[: len(results)]:
+            discard_continuation(plan.obj)
+        raise
+    return results
 
 
 @contextmanager

@@ -20,9 +20,9 @@ from pathlib import Path
 
 import bpy
 
-from blender_addon import session
 from motion_cli import batch
 from motion_core import runtime
+from motion_core.continuation import MODEL_FAMILIES
 from motion_core.protocol import HORIZONS_MS
 from motion_core.root_motion import rows_to_absolute
 from motion_core.sample_takes import walk_cycle
@@ -34,7 +34,7 @@ WALK_SECONDS, CUT_SECONDS = 6.0, 4.0
 def default_model(skeleton: str = "h36m") -> str:
     """The best-measured shipped angle model for the skeleton (DGCN, then CHA), else a
     baseline."""
-    for family in session.MODEL_FAMILIES:
+    for family in MODEL_FAMILIES:
         if f"{family}-{skeleton}" in runtime.available():
             return family
     return "constant-velocity"

@@ -1,38 +1,169 @@
-"""One continuation, bpy-free: observed canonical frames in, predicted frames out.
+"""One continuation, bpy-free: canonical motion in, canonical motion out.
 
 This is the core call behind the add-on's Continue Motion operator and the
-batch command line:
+batch command line. :func:`continue_motion_steps` takes the history as
+:class:`~motion_core.retarget.CanonicalMotion` (absolute root, mm, rows at the
+predictor's own rate, the last one at the cut) and returns the continuation in
+the same form; the data sets' row coding of the root is done here, once each
+way, and nowhere else on the add-on's path:
 
-* the predictor continues the observed 25 Hz frames;
+* **inputs the model knows**: every joint's exponential maps are made
+  continuous over time (an axis flip near pi is no jump), and joints whose
+  values lie far outside the model's training data (e.g. toes and finger ends,
+  which the data sets barely animate) are held at the training mean for the
+  model and keep the take's own pose in the result; both are reported;
+* the predictor continues the rows (:meth:`motion_core.runtime.Predictor.passes`
+  owns the chaining of passes);
 * the seam is blended: the prediction is offset, per joint, towards the
-  observed motion's own next frame (its last angular velocity continued), and
-  the offset fades out over ``blend_frames``, so the first predicted key does
-  not pop;
-* the root is handled apart, as an absolute trajectory
-  (:mod:`motion_core.root_motion` decodes the data sets' root columns): its
-  tilt comes from the prediction, while its heading and ground-plane position
-  either continue the speed and turning rate observed over the last
-  ``ROOT_HISTORY`` frames (``root="continue"``) or stay where they were at the
-  cut (``root="in_place"``). Height follows the prediction.
+  observed motion's own next row (its last angular velocity continued), and the
+  offset fades out over ``blend_rows``;
+* the root is handled apart, as an absolute trajectory: its tilt comes from the
+  prediction, while its heading and ground-plane position either continue the
+  speed and turning rate observed over the last ``ROOT_HISTORY_SECONDS``
+  (``root="continue"``) or stay where they were at the cut (``"in_place"``).
+  Height follows the prediction, kept within the heights the history visited
+  (plus a margin), so a long prediction cannot sink the hips into the floor.
 
 Axes are the canonical frame's (Y up, facing +Z).
 """
 
 from __future__ import annotations
 
+import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
+from motion_core import runtime
 from motion_core.baselines import constant_velocity
-from motion_core.root_motion import rows_to_trajectory, trajectory_to_rows
-from motion_core.rotations import expmap_to_rotmat, rotmat_to_expmap
+from motion_core.datasets import ROW_RATE_HZ
+from motion_core.kinematics import forward_kinematics
+from motion_core.retarget import CanonicalMotion
+from motion_core.root_motion import absolute_to_rows, rows_to_trajectory
+from motion_core.rotations import expmap_make_continuous, expmap_to_rotmat, rotmat_to_expmap
 from motion_core.skeleton import Skeleton, skeleton_for_width
 
 ROOT_MODES = ("continue", "in_place")
-ROOT_HISTORY = 12  # ~0.5 s at 25 Hz: the window the root's speed and turn rate come from
+ROOT_HISTORY_SECONDS = 0.5  # the window the root's speed and turn rate come from
+MAX_HORIZON_SECONDS = 60.0
+MAX_BLEND_SECONDS = 1.0
+HISTORY_SECONDS = 2.0  # what the add-on reads before the cut (CHA reads this much)
+# Normalised distance from the training data (|value - mean| / std) past which a
+# joint is held for the model; a real take's animated joints stay well under it
+# (95 % of a CMU test take's values are under 2.8), rig conventions on toes and
+# fingers reach 100-300.
+HOLD_Z = 8.0
+WARN_Z = 4.0
+HEIGHT_MARGIN_MM = 100.0
 
 
+class ContinuationError(ValueError):
+    """Input that cannot be continued; the message says what to do. Nothing was changed."""
+
+
+# The menus' model families, best measured on real takes first: a family takes the
+# weights of the rig's skeleton (``dgcn`` on an H3.6M mapping -> ``dgcn-h36m``).
+MODEL_FAMILIES = {"dgcn": "DGCN", "cha": "CHA"}
+
+
+def resolve_predictor(choice: str, skeleton: str, extra_folders=()) -> runtime.Predictor:
+    """A menu choice -> predictor: a family (``cha``) takes the skeleton's weights
+    (``cha-h36m``); anything else is a name or file :func:`runtime.load` knows.
+    Raises :class:`ContinuationError` saying what to pick instead."""
+    name = f"{choice}-{skeleton}" if choice in MODEL_FAMILIES else choice
+    try:
+        predictor = runtime.load(name, extra_folders)
+    except KeyError:
+        raise ContinuationError(
+            f"no {MODEL_FAMILIES.get(choice, choice)} weights for the {skeleton} skeleton are "
+            f"installed ({name}.npz); pick another model"
+        ) from None
+    except runtime.WeightsError as error:
+        raise ContinuationError(f"cannot use the weights file: {error}") from None
+    if skeleton not in predictor.skeletons:
+        raise ContinuationError(
+            f"{predictor.name} is for the {'/'.join(predictor.skeletons)} skeleton and this rig "
+            f"maps to {skeleton}: pick a {skeleton} model"
+        )
+    if predictor.output != "expmap":
+        raise ContinuationError(f"{predictor.name} predicts joint positions; pick an angle model")
+    return predictor
+
+
+def model_rate(predictor: runtime.Predictor, skeleton: str) -> float:
+    """Rows per second the predictor works at: its training data's real rate, or for
+    rate-free baselines the rig's skeleton's data rate."""
+    return predictor.rate_hz or ROW_RATE_HZ[skeleton]
+
+
+def joint_error(
+    predicted: CanonicalMotion, truth: CanonicalMotion, skeleton: Skeleton, joints: np.ndarray
+) -> np.ndarray:
+    """Mean distance (mm) of the chosen joints, root zeroed, between two motions of the
+    canonical skeleton. (T, ...) x2, joint indices (N,) -> (T,)."""
+    positions = [forward_kinematics(m.frames, skeleton, zero_root=True)[:, joints]
+                 for m in (predicted, truth)]
+    return np.linalg.norm(positions[0] - positions[1], axis=-1).mean(-1)
+
+
+def _is_finite_number(value) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+
+
+@dataclass(frozen=True)
+class ContinuationSettings:
+    """What one Continue Motion run is asked to do: the one value that travels from the
+    panel or the batch to the core. Checked when made; raises :class:`ContinuationError`."""
+
+    model: str = "dgcn"  # a family (dgcn, cha), a baseline, a weights name or file
+    cut_frame: int = 1  # last observed scene frame
+    horizon_seconds: float = 1.0
+    root_motion: str = "continue"
+    blend_seconds: float = 0.12
+    skeleton: str = "AUTO"  # or a skeleton name: which canonical skeleton to map to
+    pad_history: bool = False  # repeat the first pose where the take is shorter than needed
+
+    def __post_init__(self):
+        cut, horizon = self.cut_frame, self.horizon_seconds
+        if not _is_finite_number(cut):
+            raise ContinuationError(f"the cut must be a scene frame number, not {cut!r}")
+        if cut != int(cut):
+            raise ContinuationError(
+                f"the cut must be a whole scene frame (keys start there), not {cut}"
+            )
+        object.__setattr__(self, "cut_frame", int(cut))
+        if not _is_finite_number(horizon):
+            raise ContinuationError(f"the horizon must be a number of seconds, not {horizon!r}")
+        if not 0 < horizon <= MAX_HORIZON_SECONDS:
+            raise ContinuationError(
+                f"the horizon must be more than 0 and at most {MAX_HORIZON_SECONDS:.0f} s, "
+                f"not {horizon:g} s"
+            )
+        if self.root_motion not in ROOT_MODES:
+            raise ContinuationError(
+                f"root motion must be one of {', '.join(ROOT_MODES)}, not {self.root_motion!r}"
+            )
+        blend = self.blend_seconds
+        if not (_is_finite_number(blend) and 0 <= blend <= MAX_BLEND_SECONDS):
+            raise ContinuationError(
+                f"the seam blend must be 0 to {MAX_BLEND_SECONDS:g} s, not {blend!r}"
+            )
+
+
+@dataclass(frozen=True)
+class Continuation:
+    """The continuation of a take: ``motion`` (1 + H rows at the model's rate, absolute
+    root) starts with the cut itself, then the H predicted rows."""
+
+    motion: CanonicalMotion
+    model: str
+    skeleton: Skeleton
+    held_joints: tuple[str, ...]  # kept at the take's pose at the cut (outside training)
+    warnings: tuple[str, ...]
+
+
+# ---- the root ------------------------------------------------------------------
 def heading(rotations: np.ndarray) -> np.ndarray:
     """Yaw (rad, about +Y) of the root's forward axis (+Z). (..., 3, 3) column form -> (...)."""
     forward = rotations[..., :, 2]
@@ -56,10 +187,12 @@ def _turn_ground(xz: np.ndarray, yaw: np.ndarray) -> np.ndarray:
 
 
 def continue_root(
-    observed: tuple[np.ndarray, np.ndarray], predicted: tuple[np.ndarray, np.ndarray], mode: str
+    observed: tuple[np.ndarray, np.ndarray], predicted: tuple[np.ndarray, np.ndarray],
+    mode: str, recent_rows: int,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The root trajectory after the cut: heading and ground position by ``mode``,
-    tilt and height from the prediction.
+    """The root trajectory after the cut: heading and ground position by ``mode`` (from
+    the last ``recent_rows`` observed rows), tilt and height from the prediction, the
+    height kept within what the history visited plus :data:`HEIGHT_MARGIN_MM`.
 
     Trajectories are (positions (T, 3) mm, rotations (T, 3, 3)); returns (H, 3), (H, 3, 3).
     """
@@ -70,7 +203,7 @@ def continue_root(
     horizon = len(pred_positions)
     steps = np.arange(1, horizon + 1, dtype=np.float64)
     yaw_last = heading(obs_rotations[-1])
-    recent = slice(-ROOT_HISTORY, None)
+    recent = slice(-max(2, recent_rows), None)
     if mode == "continue" and len(obs_positions) >= 2:
         yaws = np.unwrap(heading(obs_rotations[recent]))
         turn_rate = (yaws[-1] - yaws[0]) / (len(yaws) - 1)
@@ -86,15 +219,19 @@ def continue_root(
         ground = np.repeat(obs_positions[-1:, [0, 2]], horizon, axis=0)
     positions = np.empty((horizon, 3))
     positions[:, [0, 2]] = ground
-    positions[:, 1] = pred_positions[:, 1]
+    heights = obs_positions[:, 1]
+    positions[:, 1] = np.clip(
+        pred_positions[:, 1], heights.min() - HEIGHT_MARGIN_MM, heights.max() + HEIGHT_MARGIN_MM
+    )
     tilt = yaw_matrix(-heading(pred_rotations)) @ pred_rotations
     return positions, yaw_matrix(yaw_path) @ tilt
 
 
-def blend_seam(observed: np.ndarray, predicted: np.ndarray, blend_frames: int) -> np.ndarray:
+# ---- the joints ----------------------------------------------------------------
+def blend_seam(observed: np.ndarray, predicted: np.ndarray, blend_rows: int) -> np.ndarray:
     """Offset the joints' predicted rotations towards the observed motion's own next
-    frame, fading the offset out over ``blend_frames``. (T, W), (H, W) -> (H, W)."""
-    if blend_frames <= 0 or len(observed) < 2:
+    row, fading the offset out over ``blend_rows``. (T, W), (H, W) -> (H, W)."""
+    if blend_rows <= 0 or len(observed) < 2:
         return predicted
     joints = (observed.shape[-1] - 3) // 3
 
@@ -103,8 +240,8 @@ def blend_seam(observed: np.ndarray, predicted: np.ndarray, blend_frames: int) -
 
     expected_next = constant_velocity(observed[-2:], 1)[0]
     offset = rotmat_to_expmap(rotations(expected_next) @ rotations(predicted[0]).swapaxes(-1, -2))
-    count = min(blend_frames, len(predicted))
-    weights = 1.0 - np.arange(count) / blend_frames  # 1 at the seam, fading to 0
+    count = min(blend_rows, len(predicted))
+    weights = 1.0 - np.arange(count) / blend_rows  # 1 at the seam, fading to 0
     out = predicted.copy()
     faded = expmap_to_rotmat(offset[None] * weights[:, None, None])
     out[:count, 3:] = rotmat_to_expmap(faded @ rotations(predicted[:count])).reshape(count, -1)
@@ -112,71 +249,111 @@ def blend_seam(observed: np.ndarray, predicted: np.ndarray, blend_frames: int) -
     return out
 
 
-@dataclass(frozen=True)
-class Continuation:
-    """Predicted 25 Hz frames after the cut, with the absolute root trajectory."""
+def joints_outside_training(
+    rows: np.ndarray, stats: tuple[np.ndarray, np.ndarray] | None, skeleton: Skeleton
+) -> np.ndarray:
+    """Each non-root joint's largest normalised distance from the training data over
+    the rows, max over its three columns (0 where there are no statistics or the
+    column never moves in the data). (T, W) -> (J,)."""
+    distance = np.zeros(skeleton.num_joints)
+    if stats is None:
+        return distance
+    mean, std = stats
+    animated = std > 1e-3  # constant columns are stored with std 1; they carry no signal
+    z = np.where(animated, np.abs(rows - mean) / np.where(animated, std, 1.0), 0.0).max(0)
+    distance[1:] = z[6:].reshape(-1, 3).max(-1)  # columns 6.. are joints 1..
+    return distance
 
-    frames: np.ndarray  # (H, W) data-set rows (the root in the data set's own form)
-    root_positions: np.ndarray  # (H, 3) mm, canonical frame
-    root_rotations: np.ndarray  # (H, 3, 3) column-form global root rotations
-    model: str
-    skeleton: Skeleton
+
+def condition_history(
+    frames: np.ndarray, predictor, skeleton: Skeleton
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
+    """The history as the model should see it. (T, W) -> (continuous (T, W): every
+    joint's exponential maps made continuous over time, for_model (T, W): the same
+    with joints far outside the training data held at its mean, held joint indices,
+    warnings)."""
+    continuous = frames.copy()
+    joints = continuous[:, 3:].reshape(len(frames), -1, 3)
+    continuous[:, 6:] = expmap_make_continuous(joints[:, 1:]).reshape(len(frames), -1)
+    distance = joints_outside_training(continuous, predictor.stats, skeleton)
+    held = np.flatnonzero(distance > HOLD_Z)
+    for_model = continuous.copy()
+    warnings = []
+    if len(held):
+        columns = joint_columns(held)
+        for_model[:, columns] = predictor.stats[0][columns]
+        warnings.append(
+            "far outside what the model was trained on, held at the take's pose: "
+            + ", ".join(skeleton.joint_names[j] for j in held)
+        )
+    if len(unusual := np.flatnonzero((distance > WARN_Z) & (distance <= HOLD_Z))):
+        warnings.append(
+            "outside the usual range of the training data (the prediction may suffer): "
+            + ", ".join(skeleton.joint_names[j] for j in unusual)
+        )
+    return continuous, for_model, held, warnings
 
 
-def predict_in_chunks(predictor, observed: np.ndarray, horizon: int):
-    """Yield the prediction as it grows, one native pass (or 1 s) at a time, so a
-    caller can report progress or stop between passes; the frames are the same as
-    one ``predictor.predict(observed, horizon)`` call. (T, W) -> yields (h, W)."""
-    chunk = predictor.native_horizon or horizon
-    frames = observed
-    while len(frames) < len(observed) + horizon:
-        step = min(chunk, len(observed) + horizon - len(frames))
-        frames = np.concatenate([frames, predictor.predict(frames, step)])
-        yield frames[len(observed) :]
+def joint_columns(joints: np.ndarray) -> np.ndarray:
+    """A row's columns of the given joints' exponential maps. (N,) -> (3N,)."""
+    return (3 + 3 * np.asarray(joints)[:, None] + np.arange(3)).ravel()
+
+
+def _global_root(motion: CanonicalMotion) -> tuple[np.ndarray, np.ndarray]:
+    """The root trajectory of canonical motion: (T, 3) mm, (T, 3, 3) column form."""
+    return motion.root_positions, expmap_to_rotmat(motion.expmaps[:, 0]).swapaxes(-1, -2)
 
 
 def continue_motion_steps(
-    observed: np.ndarray, predictor, horizon: int, blend_frames: int = 3, root: str = "continue",
-    start: tuple[np.ndarray, np.ndarray] | None = None,
-):  # fmt: skip
-    """:func:`continue_motion` as a generator: yields the fraction of the horizon
-    predicted after each pass, and returns the :class:`Continuation`."""
-    observed = np.asarray(observed, dtype=np.float64)
-    skeleton = skeleton_for_width(observed.shape[-1])
+    history: CanonicalMotion, predictor, horizon: int, blend_rows: int = 3,
+    root: str = "continue", rate_hz: float = 25.0,
+):
+    """Continue ``history`` (T rows at ``rate_hz``, absolute root, the last at the cut)
+    by ``horizon`` rows. A generator: yields the fraction predicted after each pass of
+    the predictor, and returns the :class:`Continuation`."""
+    frames = history.frames
+    skeleton = skeleton_for_width(frames.shape[-1])
     if getattr(predictor, "output", "expmap") != "expmap":
         raise ValueError(f"{predictor.name} predicts joint positions: pick an angle model")
-    for predicted in predict_in_chunks(predictor, observed, horizon):
+    if root not in ROOT_MODES:
+        raise ValueError(f"root motion must be one of {ROOT_MODES}, not {root!r}")
+    continuous, for_model, held, warnings = condition_history(frames, predictor, skeleton)
+    rows = absolute_to_rows(continuous, skeleton)  # the data set's own root coding
+    model_rows = rows.copy()
+    model_rows[:, 6:] = for_model[:, 6:]
+    for predicted in predictor.passes(model_rows, horizon):
         yield len(predicted) / horizon
-    predicted = blend_seam(observed, np.asarray(predicted, dtype=np.float64), blend_frames)
-    start_position, start_rotation = start if start is not None else (None, None)
-    obs_trajectory = rows_to_trajectory(observed, skeleton, start_position=start_position,
-                                        start_rotation=start_rotation)  # fmt: skip
+    predicted = np.asarray(predicted, dtype=np.float64)
+    predicted[:, joint_columns(held)] = rows[-1, joint_columns(held)]  # the take's own pose
+    predicted = blend_seam(rows, predicted, blend_rows)
+    observed_root = _global_root(history)
     # The predicted rows continue the observed ones: integrate them from the cut.
-    pred_trajectory = rows_to_trajectory(
-        np.concatenate([observed[-1:], predicted]), skeleton,
-        start_position=obs_trajectory[0][-1], start_rotation=obs_trajectory[1][-1],
-    )  # fmt: skip
-    positions, rotations = continue_root(
-        obs_trajectory, (pred_trajectory[0][1:], pred_trajectory[1][1:]), root
+    pred_positions, pred_rotations = rows_to_trajectory(
+        np.concatenate([rows[-1:], predicted]), skeleton,
+        start_position=observed_root[0][-1], start_rotation=observed_root[1][-1],
     )
-    both = trajectory_to_rows(
-        np.concatenate([obs_trajectory[0][-1:], positions]),
-        np.concatenate([obs_trajectory[1][-1:], rotations]), skeleton,
-    )  # fmt: skip
-    predicted[:, :6] = both[1:]
-    return Continuation(predicted, positions, rotations, predictor.name, skeleton)
+    positions, rotations = continue_root(
+        observed_root, (pred_positions[1:], pred_rotations[1:]), root,
+        int(round(ROOT_HISTORY_SECONDS * rate_hz)),
+    )
+    expmaps = predicted[:, 3:].reshape(len(predicted), -1, 3)
+    expmaps[:, 0] = rotmat_to_expmap(rotations.swapaxes(-1, -2))
+    motion = CanonicalMotion(
+        np.concatenate([history.root_positions[-1:], positions]),
+        np.concatenate([continuous[-1:, 3:].reshape(1, -1, 3), expmaps]),
+    )
+    held_names = tuple(skeleton.joint_names[j] for j in held)
+    return Continuation(motion, predictor.name, skeleton, held_names, tuple(warnings))
 
 
 def continue_motion(
-    observed: np.ndarray, predictor, horizon: int, blend_frames: int = 3, root: str = "continue",
-    start: tuple[np.ndarray, np.ndarray] | None = None,
-) -> Continuation:  # fmt: skip
-    """Predict ``horizon`` 25 Hz frames after ``observed`` (T, W) data-set rows.
-
-    ``start`` is the observed take's first root pose (position mm, rotation), which
-    H3.6M's delta-coded rows need to be placed in the world (default: origin).
-    """
-    return run_steps(continue_motion_steps(observed, predictor, horizon, blend_frames, root, start))
+    history: CanonicalMotion, predictor, horizon: int, blend_rows: int = 3,
+    root: str = "continue", rate_hz: float = 25.0,
+) -> Continuation:
+    """:func:`continue_motion_steps` in one go."""
+    return run_steps(
+        continue_motion_steps(history, predictor, horizon, blend_rows, root, rate_hz)
+    )
 
 
 def run_steps(steps, progress=None):

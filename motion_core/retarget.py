@@ -49,7 +49,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from motion_core.datasets import MODEL_FPS
 from motion_core.kinematics import CANONICAL_TO_BLENDER, forward_kinematics_with_rotations
 from motion_core.rotations import (
     BLENDER_EULER_ORDERS,
@@ -383,23 +382,6 @@ def channels_to_rotation(values: np.ndarray, mode: str) -> np.ndarray:
     if mode in BLENDER_EULER_ORDERS:
         return euler_to_rotmat(values, mode)
     raise ValueError(f"unknown rotation mode {mode!r}; use one of {ROTATION_MODES}")
-
-
-# ---- time --------------------------------------------------------------------------
-def history_frames(
-    cut_frame: float, count: int, scene_fps: float, rate: float = MODEL_FPS
-) -> np.ndarray:
-    """Scene frames (fractional) of the ``count`` samples at ``rate`` Hz that end at the
-    cut. -> (count,)"""
-    return cut_frame - (count - 1 - np.arange(count)) * (scene_fps / rate)
-
-
-def key_frames(
-    cut_frame: float, horizon: int, scene_fps: float, rate: float = MODEL_FPS
-) -> np.ndarray:
-    """Whole scene frames from the cut to the end of ``horizon`` samples at ``rate`` Hz. (F,)"""
-    last = cut_frame + horizon * scene_fps / rate
-    return np.arange(np.ceil(cut_frame - 1e-9), np.floor(last + 1e-9) + 1)
 
 
 def resample_motion(

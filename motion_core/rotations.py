@@ -220,6 +220,20 @@ def quat_make_continuous(quat) -> np.ndarray:
     return q * np.cumprod(flips, axis=0)[..., None]
 
 
+def expmap_make_continuous(expmap) -> np.ndarray:
+    """Choose, frame by frame along axis 0, the exponential map of each rotation that
+    continues its neighbour (angles may pass pi), so an axis flip near pi is no jump.
+    The first frame is kept. (T, ..., 3) -> (T, ..., 3)."""
+    q = quat_make_continuous(expmap_to_quat(expmap))
+    w, v = q[..., 0], q[..., 1:]
+    s = np.linalg.norm(v, axis=-1)
+    angle = 2.0 * np.arctan2(s, w)  # in [0, 2 pi]: w < 0 past pi
+    axis = v / np.where(s < _SMALL, 1.0, s)[..., None]
+    continuous = np.where((s < _SMALL)[..., None], quat_to_expmap(q), axis * angle[..., None])
+    continuous[:1] = np.asarray(expmap)[:1]
+    return continuous
+
+
 def quat_slerp(q0, q1, t) -> np.ndarray:
     """Spherical interpolation on the shorter arc. (..., 4), (..., 4), (...) -> (..., 4)."""
     q0, dtype = _as_float(q0)

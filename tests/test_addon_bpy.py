@@ -15,6 +15,10 @@ from sample_rigs.rigs import build_rig, key_take  # noqa: E402
 CUT = 76  # scene frame; at 25 fps the take's first 3 s are history
 
 
+def settings(model="constant-velocity", cut=CUT, horizon=1.0, **more):
+    return session.ContinuationSettings(model=model, cut_frame=cut, horizon_seconds=horizon, **more)
+
+
 @pytest.fixture
 def scene():
     bpy.ops.wm.read_factory_settings(use_empty=True)
@@ -169,7 +173,7 @@ def test_bad_input_is_refused_and_changes_nothing(scene, walking, tmp_path, prob
         model, expected = str(bad), "broken.npz"
     before = scene_state(obj)
     with pytest.raises(session.ContinuationError, match=expected):
-        session.continue_armature(obj, scene, model, cut, 1.0)
+        session.continue_armature(obj, scene, settings(model, cut))
     assert scene_state(obj) == before
     if problem != "bad weights":  # the operator reports the same refusal
         scene.frame_set(cut)
@@ -198,7 +202,7 @@ def test_every_operator_is_undoable_and_headless_undo_is_checked_where_it_exists
 def test_a_cancelled_long_prediction_changes_nothing(scene, walking):
     obj = make_rig(scene, walking)
     before = scene_state(obj)
-    plan = session.prepare(obj, scene, "constant-velocity", CUT, 3.0)
+    plan = session.prepare(obj, scene, settings(horizon=3.0))
     assert any("1 s" in w for w in plan.warnings)
     steps = session.predict_steps(plan)
     assert 0 < next(steps) <= 1.0  # the first pass ran; Esc now abandons the rest
@@ -208,7 +212,7 @@ def test_a_cancelled_long_prediction_changes_nothing(scene, walking):
 
 def test_long_horizons_key_every_frame_to_the_end(scene, walking):
     obj = make_rig(scene, walking)
-    result = session.continue_armature(obj, scene, "constant-velocity", CUT, 2.0)
+    result = session.continue_armature(obj, scene, settings(horizon=2.0))
     assert result.frames[-1] == CUT + 50 and len(result.error_mm) == 50
     curve = actions.fcurves_of(result.action, obj).find(
         'pose.bones["RightLeg"].rotation_quaternion', index=1
@@ -233,6 +237,6 @@ def test_the_shipped_model_beats_zero_velocity_at_400_ms_on_8_s5_windows(scene, 
             scene.render.fps = 25
             obj = build_rig("h36m", name="Walker")
             key_take(obj, rows_to_absolute(take, H36M), start_frame=1, action_name="walk")
-            result = session.continue_armature(obj, scene, model, 50, 1.0)
+            result = session.continue_armature(obj, scene, settings(model, 50))
             errors[model].append(result.error_mm[9])  # 400 ms
     assert np.mean(errors["dgcn"]) < np.mean(errors["zero-velocity"])

@@ -42,7 +42,7 @@ def test_runtime_lists_and_checks_baselines():
     predictor = load("constant-velocity")
     with pytest.raises(ValueError, match="at least one frame"):
         predictor.predict(np.zeros((5, 99)), 0)
-    with pytest.raises(ValueError, match="needs 2 observed frames"):
+    with pytest.raises(ValueError, match="needs 2 observed rows"):
         predictor.predict(np.zeros((1, 99)), 3)
     bad = np.zeros((5, 99))
     bad[2, 7] = np.nan

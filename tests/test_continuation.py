@@ -1,16 +1,21 @@
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from motion_core import runtime
 from motion_core.continuation import (
+    HOLD_Z,
+    ContinuationError,
+    ContinuationSettings,
     blend_seam,
     continue_motion,
     continue_root,
     heading,
     yaw_matrix,
-)  # fmt: skip
-from motion_core.root_motion import rows_to_trajectory, trajectory_to_rows
-from motion_core.rotations import expmap_to_rotmat, geodesic_angle
+)
+from motion_core.retarget import CanonicalMotion
+from motion_core.root_motion import rows_to_absolute
+from motion_core.rotations import expmap_make_continuous, expmap_to_rotmat, geodesic_angle
 from motion_core.sample_takes import walk_cycle
 from motion_core.skeleton import CMU, H36M
 
@@ -23,6 +28,11 @@ def turning_path(frames=60, turn_per_frame=0.02, speed=40.0):
     return positions, yaw_matrix(yaw)
 
 
+def walk_motion(skeleton, seconds=4.0, fps=25.0) -> CanonicalMotion:
+    rows = walk_cycle(skeleton, seconds, fps)
+    return CanonicalMotion.from_frames(rows_to_absolute(rows, skeleton))
+
+
 def test_heading_of_a_yaw():
     angles = np.array([0.0, 0.5, -2.0, 3.0])
     np.testing.assert_allclose(heading(yaw_matrix(angles)), angles, atol=1e-12)
@@ -31,7 +41,7 @@ def test_heading_of_a_yaw():
 def test_root_continues_speed_and_turning_rate():
     positions, rotations = turning_path()
     observed, truth = (positions[:50], rotations[:50]), (positions[50:], rotations[50:])
-    got_p, got_r = continue_root(observed, truth, "continue")
+    got_p, got_r = continue_root(observed, truth, "continue", 12)
     np.testing.assert_allclose(np.unwrap(heading(got_r)), 0.02 * np.arange(50, 60), atol=1e-9)
     np.testing.assert_allclose(got_p, truth[0], atol=1e-6)
 
@@ -39,12 +49,22 @@ def test_root_continues_speed_and_turning_rate():
 def test_root_in_place_stays_at_the_cut():
     positions, rotations = turning_path()
     got_p, got_r = continue_root(
-        (positions[:50], rotations[:50]), (positions[50:], rotations[50:]), "in_place"
+        (positions[:50], rotations[:50]), (positions[50:], rotations[50:]), "in_place", 12
     )
     np.testing.assert_allclose(got_p[:, [0, 2]], np.repeat(positions[49:50, [0, 2]], 10, 0))
     np.testing.assert_allclose(heading(got_r), 0.02 * 49, atol=1e-9)
     with pytest.raises(ValueError, match="root motion must be one of"):
-        continue_root((positions, rotations), (positions, rotations), "fly")
+        continue_root((positions, rotations), (positions, rotations), "fly", 12)
+
+
+def test_predicted_height_stays_within_what_the_history_visited():
+    positions, rotations = turning_path()
+    sinking = positions[50:].copy()
+    sinking[:, 1] = np.linspace(900.0, -9000.0, 10)  # a model drifting through the floor
+    got_p, _ = continue_root((positions[:50], rotations[:50]), (sinking, rotations[50:]),
+                             "continue", 12)
+    assert got_p[:, 1].min() >= 900.0 - 100.0 - 1e-9
+    assert got_p[0, 1] == sinking[0, 1]  # inside the range: untouched
 
 
 def test_blend_removes_the_pop_and_fades_out():
@@ -56,7 +76,7 @@ def test_blend_removes_the_pop_and_fades_out():
     def joints(frames):
         return expmap_to_rotmat(frames[..., 3:].reshape(frames.shape[:-1] + (32, 3)))
 
-    blended = blend_seam(observed, popped, blend_frames=4)
+    blended = blend_seam(observed, popped, blend_rows=4)
     seam_jump = geodesic_angle(joints(observed[-1]), joints(blended[0])).max()
     raw_jump = geodesic_angle(joints(observed[-1]), joints(popped[0])).max()
     assert seam_jump < raw_jump / 3
@@ -65,25 +85,83 @@ def test_blend_removes_the_pop_and_fades_out():
 
 @pytest.mark.parametrize("skeleton", [H36M, CMU])
 def test_a_turning_walk_keeps_walking_and_turning(skeleton):
-    take = walk_cycle(skeleton, seconds=4)
+    motion = walk_motion(skeleton)
     positions, rotations = turning_path(100, speed=48.0)
-    take[:, :6] = trajectory_to_rows(positions, rotations, skeleton)
-    start = (positions[0], rotations[0])
-    result = continue_motion(
-        take[:50], runtime.load("zero-velocity"), 25, blend_frames=0, start=start
-    )
-    assert result.frames.shape == (25, skeleton.frame_width) and result.model == "zero-velocity"
+    expmaps = motion.expmaps.copy()
+    expmaps[:, 0] = Rotation.from_matrix(rotations).as_rotvec() * -1  # column form -> data's
+    history = CanonicalMotion(positions[:50], expmaps[:50])
+    result = continue_motion(history, runtime.load("zero-velocity"), 25, blend_rows=0)
+    got = result.motion
+    assert len(got) == 26 and result.model == "zero-velocity"
+    np.testing.assert_allclose(got.expmaps[0], history.expmaps[-1], atol=1e-12)  # row 0: the cut
+    np.testing.assert_allclose(got.root_positions[:, [0, 2]], positions[49:75, [0, 2]], atol=1e-6)
+    root = expmap_to_rotmat(got.expmaps[:, 0]).swapaxes(-1, -2)
+    np.testing.assert_allclose(np.unwrap(heading(root)), 0.02 * np.arange(49, 75), atol=1e-9)
+
+
+def test_expmaps_made_continuous_through_pi_agree_with_scipy():
+    angles = np.linspace(2.9, 3.5, 13)
+    axis = np.array([0.0, 0.6, 0.8])
+    wrapped = Rotation.from_rotvec(angles[:, None] * axis).as_rotvec()  # scipy flips past pi
+    assert np.abs(np.diff(wrapped, axis=0)).max() > 4.0
+    continuous = expmap_make_continuous(wrapped[:, None])[:, 0]
+    np.testing.assert_allclose(continuous, angles[:, None] * axis, atol=1e-9)
     np.testing.assert_allclose(
-        result.root_positions[:, [0, 2]], positions[50:75, [0, 2]], atol=1e-6
+        Rotation.from_rotvec(continuous).as_matrix(), Rotation.from_rotvec(wrapped).as_matrix(),
+        atol=1e-12,
     )
-    np.testing.assert_allclose(
-        np.unwrap(heading(result.root_rotations)), 0.02 * np.arange(50, 75), atol=1e-9
+
+
+def test_joints_far_outside_training_are_held_and_named():
+    predictor = runtime.load("dgcn-cmu")
+    motion = walk_motion(CMU, fps=60.0)
+    toe = CMU.joint_names.index("LeftToeBase")
+    mean, std = predictor.stats
+    column = 3 + 3 * toe
+    expmaps = motion.expmaps.copy()
+    expmaps[:, toe] = 0.0
+    expmaps[:, toe, 0] = mean[column] + 3 * HOLD_Z * std[column]  # a rig convention, static
+    history = CanonicalMotion(motion.root_positions[:120], expmaps[:120])
+    plain = CanonicalMotion(motion.root_positions[:120], motion.expmaps[:120])
+    result = continue_motion(history, predictor, 30, rate_hz=60.0)
+    before = continue_motion(plain, predictor, 30, rate_hz=60.0).held_joints
+    assert set(result.held_joints) - set(before) == {"LeftToeBase"}
+    assert any("LeftToeBase" in w for w in result.warnings)
+    np.testing.assert_allclose(  # the take's own pose, as a rotation
+        expmap_to_rotmat(result.motion.expmaps[:, toe]),
+        expmap_to_rotmat(expmaps[119:120, toe]).repeat(31, 0), atol=1e-9,
     )
-    # The rows carry the same trajectory, decoded the data set's way.
-    back = rows_to_trajectory(
-        np.concatenate([take[:50], result.frames]),
-        skeleton,
-        start_position=start[0],
-        start_rotation=start[1],
-    )
-    np.testing.assert_allclose(back[0][50:], result.root_positions, atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"horizon_seconds": 0.0}, "more than 0"),
+        ({"horizon_seconds": -1.0}, "more than 0"),
+        ({"horizon_seconds": float("nan")}, "number of seconds"),
+        ({"horizon_seconds": float("inf")}, "number of seconds"),
+        ({"horizon_seconds": 61.0}, "at most 60"),
+        ({"cut_frame": 100.5}, "whole scene frame"),
+        ({"cut_frame": float("nan")}, "scene frame number"),
+        ({"root_motion": "fly"}, "root motion"),
+        ({"blend_seconds": -0.1}, "seam blend"),
+    ],
+)
+def test_settings_refuse_what_cannot_run(changes, message):
+    with pytest.raises(ContinuationError, match=message):
+        ContinuationSettings(**changes)
+
+
+def test_settings_take_a_whole_float_cut():
+    assert ContinuationSettings(cut_frame=100.0).cut_frame == 100
+
+
+def test_sixty_seconds_stay_physical():
+    motion = walk_motion(H36M)
+    history = CanonicalMotion(motion.root_positions[:50], motion.expmaps[:50])
+    for name in ("dgcn-h36m", "constant-velocity"):
+        result = continue_motion(history, runtime.load(name), 60 * 25)
+        heights = result.motion.root_positions[:, 1]
+        assert np.all(np.isfinite(result.motion.expmaps))
+        low, high = history.root_positions[:, 1].min(), history.root_positions[:, 1].max()
+        assert low - 100.0 - 1e-6 <= heights.min() <= heights.max() <= high + 100.0 + 1e-6

@@ -241,13 +241,3 @@ def test_resample_matches_scipy_slerp():
         np.testing.assert_allclose(
             out.root_positions[:, axis], np.interp(clipped, times, motion.root_positions[:, axis])
         )
-
-
-@pytest.mark.parametrize("fps", [24, 25, 30, 30000 / 1001, 60])
-def test_history_and_key_frames(fps):
-    history = retarget.history_frames(100, 50, fps)
-    assert history[-1] == 100 and len(history) == 50
-    np.testing.assert_allclose(np.diff(history), fps / 25)
-    keys = retarget.key_frames(100, 125, fps)
-    assert keys[0] == 100 and keys[-1] == np.floor(100 + 5 * fps + 1e-9)
-    np.testing.assert_array_equal(np.diff(keys), 1)

@@ -12,7 +12,6 @@ import pytest
 bpy = pytest.importorskip("bpy")
 
 from blender_addon import actions, mapping, rig  # noqa: E402
-from motion_core import retarget  # noqa: E402
 from motion_core.datasets import cmu_take, h36m_take, load_take  # noqa: E402
 from motion_core.kinematics import CANONICAL_TO_BLENDER as C  # noqa: E402
 from motion_core.kinematics import (  # noqa: E402
@@ -23,6 +22,7 @@ from motion_core.kinematics import (  # noqa: E402
 from motion_core.retarget import ROTATION_MODES, CanonicalMotion, resample_motion  # noqa: E402
 from motion_core.rotations import expmap_to_rotmat, geodesic_angle  # noqa: E402
 from motion_core.skeleton import CMU, H36M  # noqa: E402
+from motion_core.timing import ModelClock  # noqa: E402
 from sample_rigs.bvh import write_bvh  # noqa: E402
 from sample_rigs.rigs import build_rig, key_take  # noqa: E402
 
@@ -118,7 +118,7 @@ def test_t_and_a_pose_rigs_give_the_same_motion(takes, name, rest):
 
     written = build_rig(skeleton, rest=rest, name="written")  # written through the binding
     binding = rig.bind(written, skeleton)
-    actions.assign(written, rig.write_motion(written, binding, read, cut_frame=1))
+    actions.assign(written, rig.write_motion(written, binding, read, cut_frame=1, rate_hz=25.0))
     np.testing.assert_allclose(joint_heads(written, skeleton, picked), zero_heads, atol=1e-4)
     again = rig.read_motion(written, binding, np.arange(1, FRAMES + 1))
     assert max_angle(again.expmaps, read.expmaps) <= 1e-4
@@ -141,7 +141,7 @@ def test_round_trip_every_rotation_mode_on_a_moved_rig(takes, scene, fps, fps_ba
     cut, scene_fps = 20, fps / fps_base
     # the user's motion from the cut on, read at 25 Hz: world-frame canonical motion
     prediction = rig.read_motion(obj, binding, cut + np.arange(30) * scene_fps / 25)
-    action = rig.write_motion(obj, binding, prediction, cut)
+    action = rig.write_motion(obj, binding, prediction, cut, rate_hz=25.0)
     keys = np.arange(cut, np.floor(cut + 29 * scene_fps / 25 + 1e-9) + 1)
     expected = resample_motion(prediction, np.arange(30), (keys - cut) * 25 / scene_fps)
 
@@ -219,7 +219,7 @@ def test_reading_at_fractional_times_includes_drivers_and_constraints(scene):
     target.rotation_euler = (0.4, -0.3, 1.2)
     head.constraints.new("COPY_ROTATION").target = target
 
-    times = retarget.history_frames(50, 30, 30 / 1.001)
+    times = ModelClock(25.0, 30 / 1.001).history_instants(50, 30)
     assert np.any(np.abs(times - np.round(times)) > 0.1)
     read = rig.read_motion(obj, rig.bind(obj, H36M), times)
     rest = {
@@ -254,7 +254,7 @@ def test_bvh_import_is_detected_read_and_written_back(takes, scene, tmp_path):
     assert max_angle(read.expmaps, frames[:, 3:].reshape(FRAMES, -1, 3)) <= 1e-3
     np.testing.assert_allclose(read.root_positions, frames[:, :3], atol=1.0)  # mm
     imported = joint_heads(obj, CMU, keys, detected.joints)
-    actions.assign(obj, rig.write_motion(obj, binding, read, cut_frame=1))
+    actions.assign(obj, rig.write_motion(obj, binding, read, cut_frame=1, rate_hz=25.0))
     mapped = [CMU.index(j) for j in detected.joints]
     rewritten = joint_heads(obj, CMU, keys, detected.joints)
     np.testing.assert_allclose(rewritten[:, mapped], imported[:, mapped], atol=1e-3)
@@ -338,7 +338,8 @@ def test_unmapped_bones_keep_their_pose_and_the_users_action_is_untouched(takes,
 
     binding = rig.bind(obj, H36M)
     cut = 10
-    history = rig.read_history(obj, binding, cut, 5)
+    instants = ModelClock(25.0, rig.scene_fps(bpy.context.scene)).history_instants(cut, 5)
+    history = rig.read_motion(obj, binding, instants)
     prediction = CanonicalMotion(
         frames[9:40, :3].copy(), frames[9:40, 3:].reshape(31, -1, 3).copy()
     )
@@ -346,7 +347,7 @@ def test_unmapped_bones_keep_their_pose_and_the_users_action_is_untouched(takes,
         history.expmaps[-1],
         history.root_positions[-1],
     )
-    action = rig.write_motion(obj, binding, prediction, cut)
+    action = rig.write_motion(obj, binding, prediction, cut, rate_hz=25.0)
     actions.assign(obj, action)
 
     written = {c.data_path + str(c.array_index): keyframe_values(c) for c in fcurves(action)}
@@ -399,7 +400,7 @@ def test_bad_input_is_refused_with_a_clear_message(takes):
     motion.expmaps[3, 5] = np.nan
     actions_before = len(bpy.data.actions)
     with pytest.raises(ValueError, match="NaN"):
-        rig.write_motion(obj, binding, motion, cut_frame=1)
+        rig.write_motion(obj, binding, motion, cut_frame=1, rate_hz=25.0)
     assert len(bpy.data.actions) == actions_before
     obj.scale = (1.0, 2.0, 1.0)
     bpy.context.view_layer.update()

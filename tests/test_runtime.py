@@ -91,9 +91,7 @@ def test_long_horizons_chain_windows(tmp_path, data_root):
     assert long.shape == (2, 60, 99) and np.all(np.isfinite(long))
     np.testing.assert_allclose(long[:, :25], predictor.predict(observed, 25), atol=1e-6)
     # Pass by pass (as the add-on does, to report progress and stop on Esc): the same frames.
-    from motion_core.continuation import predict_in_chunks
-
-    chunks = list(predict_in_chunks(predictor, observed[0], 60))
+    chunks = list(predictor.passes(observed[0], 60))
     assert [len(c) for c in chunks] == [25, 50, 60]
     np.testing.assert_allclose(chunks[-1], long[0], atol=1e-6)
 

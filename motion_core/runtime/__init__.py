@@ -1,8 +1,8 @@
 """Torch-free predictors behind one interface.
 
 ``predictor = load(name_or_path)``; ``future = predictor.predict(observed, horizon)``
-with ``observed`` (..., T_obs, W) data-set rows at 25 Hz (W = 99 for H3.6M, 117
-for CMU) and ``future`` (..., horizon, W). 3D models (``dgcn3d-*``) predict
+with ``observed`` (..., T_obs, W) data-set rows at the predictor's ``rate_hz`` (W = 99
+for H3.6M, 117 for CMU) and ``future`` (..., horizon, W). 3D models (``dgcn3d-*``) predict
 joint positions instead: (..., horizon, J, 3) in mm, root zeroed.
 
 Names: the baselines, and every weights file in ``motion_core/weights`` (the
@@ -12,6 +12,7 @@ Only numpy is imported here, so Blender's Python can use it.
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from motion_core.baselines import BASELINES
+from motion_core.datasets import ROW_RATE_HZ
 from motion_core.kinematics import forward_kinematics
 from motion_core.runtime.cha import CHARuntime
 from motion_core.runtime.dgcn import DGCNRuntime
@@ -35,14 +37,20 @@ CHA_CHAIN_FRAMES = 25
 
 @dataclass(frozen=True)
 class Predictor:
-    name: str
-    min_history: int  # observed 25 Hz frames the predictor needs
-    skeletons: tuple[str, ...]  # skeletons it runs on
-    _predict: Callable[[np.ndarray, int], np.ndarray]
-    output: str = "expmap"  # or "positions" for 3D models
-    native_horizon: int | None = None  # frames one pass predicts; longer horizons chain passes
+    """A predictor of future rows. Long horizons chain passes here, and only here:
+    each pass sees the observed rows and everything predicted so far."""
 
-    def predict(self, observed: np.ndarray, horizon: int) -> np.ndarray:
+    name: str
+    min_history: int  # observed rows the predictor needs
+    skeletons: tuple[str, ...]  # skeletons it runs on
+    # One pass: (B, T, W) rows, n -> (B, n, W), n <= native_horizon (any n when None).
+    _pass: Callable[[np.ndarray, int], np.ndarray]
+    output: str = "expmap"  # or "positions" for 3D models
+    native_horizon: int | None = None  # rows one pass predicts; longer horizons chain passes
+    rate_hz: float | None = None  # real rows per second of its training data; None: any rate
+    stats: tuple[np.ndarray, np.ndarray] | None = None  # training (mean, std) of each column
+
+    def _checked(self, observed: np.ndarray, horizon: int) -> np.ndarray:
         observed = np.asarray(observed)
         if observed.ndim < 2:
             raise ValueError(
@@ -55,45 +63,56 @@ class Predictor:
                 f"({'/'.join(map(str, widths))} values a frame), got {observed.shape[-1]}"
             )
         if observed.shape[-2] < self.min_history:
+            seconds = f" ({self.min_history / self.rate_hz:.2f} s)" if self.rate_hz else ""
             raise ValueError(
-                f"{self.name} needs {self.min_history} observed frames at 25 Hz "
-                f"({self.min_history / 25:.1f} s), got {observed.shape[-2]}"
+                f"{self.name} needs {self.min_history} observed rows{seconds}, "
+                f"got {observed.shape[-2]}"
             )
         if not np.all(np.isfinite(observed)):
             raise ValueError(f"{self.name}: observed frames contain NaN or infinite values")
         if horizon < 1:
             raise ValueError(f"{self.name}: horizon must be at least one frame, got {horizon}")
-        return self._predict(observed, int(horizon))
+        return observed
+
+    def passes(self, observed: np.ndarray, horizon: int):
+        """Predict pass by pass, so a caller can report progress or stop between passes:
+        yields the prediction so far after each pass, the last one ``horizon`` rows long.
+        (..., T, W) -> yields (..., h, W)."""
+        observed = self._checked(observed, horizon)
+        lead = observed.shape[:-2]
+        flat = observed.reshape((-1,) + observed.shape[-2:])
+        for predicted in _chain(self._pass, flat, int(horizon), self.native_horizon):
+            yield predicted.reshape(lead + predicted.shape[1:])
+
+    def predict(self, observed: np.ndarray, horizon: int) -> np.ndarray:
+        """``horizon`` rows after ``observed``. (..., T, W) -> (..., horizon, W)."""
+        return deque(self.passes(observed, horizon), maxlen=1)[0]
+
+
+def _chain(one_pass, observed: np.ndarray, horizon: int, native: int | None):
+    """Run ``one_pass`` (B, T, D), n -> (B, n, D) until ``horizon`` frames are predicted,
+    each pass on the observed frames plus those predicted so far (one pass of the whole
+    horizon when ``native`` is None). Yields (B, h, D)."""
+    if native is None:
+        yield one_pass(observed, horizon)
+        return
+    frames = observed
+    end = observed.shape[1] + horizon
+    while frames.shape[1] < end:
+        count = min(native, end - frames.shape[1])
+        frames = np.concatenate([frames, one_pass(frames, count)[:, :count]], 1)
+        yield frames[:, observed.shape[1] :]
 
 
 def _baseline(name: str) -> Predictor:
     return Predictor(name, _BASELINE_HISTORY[name], tuple(SKELETONS), BASELINES[name])
 
 
-def _batched(
-    fn: Callable[[np.ndarray, int], np.ndarray],
-) -> Callable[[np.ndarray, int], np.ndarray]:
-    """Run ``fn`` on (B, T, W) with any leading shape flattened into B."""
-
-    def run(observed: np.ndarray, horizon: int) -> np.ndarray:
-        lead = observed.shape[:-2]
-        out = fn(observed.reshape((-1,) + observed.shape[-2:]), horizon)
-        return out.reshape(lead + out.shape[1:])
-
-    return run
-
-
-def _chained(step: Callable[[np.ndarray], np.ndarray], history: int, native: int):
-    """Predict ``native`` frames at a time from the last ``history`` rows, appending
-    each pass's frames to the history for the next pass. (B, T, W) -> (B, H, W)."""
-
-    def run(observed: np.ndarray, horizon: int) -> np.ndarray:
-        frames = observed
-        while frames.shape[1] < observed.shape[1] + horizon:
-            frames = np.concatenate([frames, step(frames[:, -history:])], 1)
-        return frames[:, observed.shape[1] : observed.shape[1] + horizon]
-
-    return run
+def _trained(weights: Weights, history: int, one_pass, native: int, **extra) -> Predictor:
+    return Predictor(
+        weights.name, history, (weights.skeleton,), one_pass, native_horizon=native,
+        rate_hz=ROW_RATE_HZ[weights.skeleton], stats=(weights.mean, weights.std), **extra,
+    )
 
 
 def _cha_predictor(weights: Weights) -> Predictor:
@@ -101,55 +120,46 @@ def _cha_predictor(weights: Weights) -> Predictor:
     mean, std, used = weights.mean, weights.std, weights.used_dims
     history, native = model.observed_frames, CHA_CHAIN_FRAMES
 
-    def step(rows: np.ndarray) -> np.ndarray:
-        normalized = ((rows - mean) / std)[..., used]
+    def one_pass(rows: np.ndarray, count: int) -> np.ndarray:
+        normalized = ((rows[:, -history:] - mean) / std)[..., used]
         predicted = model(normalized, native).astype(np.float64)
         out = np.repeat(rows[:, -1:], native, axis=1)  # unused columns keep their last value
         out[..., used] = predicted * std[used] + mean[used]
         return out
 
-    return Predictor(
-        weights.name, history, (weights.skeleton,), _batched(_chained(step, history, native)),
-        native_horizon=native,
-    )  # fmt: skip
+    return _trained(weights, history, one_pass, native)
 
 
 def _dgcn_predictor(weights: Weights) -> Predictor:
     model = DGCNRuntime(weights.config, weights.params)
     skeleton = get_skeleton(weights.skeleton)
     history, native = model.input_frames, model.output_frames
+
+    def dgcn_pass(values: np.ndarray, count: int) -> np.ndarray:
+        return model(values[:, -history:])[:, history:].astype(np.float64)
+
     if weights.space == "3d":
         joints = skeleton.joints_3d
 
         def predict_positions(observed: np.ndarray, horizon: int) -> np.ndarray:
             positions = forward_kinematics(observed, skeleton, zero_root=True)  # (B, T, J, 3)
             flat = positions[:, :, joints].reshape(positions.shape[:2] + (-1,))
-
-            def step(rows: np.ndarray) -> np.ndarray:
-                return model(rows)[:, history:].astype(np.float64)
-
-            future = _chained(step, history, native)(flat, horizon)
+            future = deque(_chain(dgcn_pass, flat, horizon, native), maxlen=1)[0]
             out = np.repeat(positions[:, -1:], horizon, axis=1)  # static joints stay put
             out[:, :, joints] = future.reshape(future.shape[:2] + (len(joints), 3))
             for joint, source in skeleton.duplicate_of.items():
                 out[:, :, joint] = out[:, :, source]
             return out
 
-        return Predictor(
-            weights.name, history, (weights.skeleton,), _batched(predict_positions),
-            output="positions", native_horizon=native,
-        )  # fmt: skip
+        return _trained(weights, history, predict_positions, None, output="positions")
     nodes = skeleton.joint_dims
 
-    def step(rows: np.ndarray) -> np.ndarray:
+    def one_pass(rows: np.ndarray, count: int) -> np.ndarray:
         out = np.repeat(rows[:, -1:], native, axis=1)  # root and unused columns keep their value
-        out[..., nodes] = model(rows[..., nodes])[:, history:]
+        out[..., nodes] = dgcn_pass(rows[..., nodes], count)
         return out
 
-    return Predictor(
-        weights.name, history, (weights.skeleton,), _batched(_chained(step, history, native)),
-        native_horizon=native,
-    )  # fmt: skip
+    return _trained(weights, history, one_pass, native)
 
 
 _BUILDERS = {"cha": _cha_predictor, "dgcn": _dgcn_predictor}

@@ -1,0 +1,167 @@
+"""Continue Motion's refusals and multi-armature runs, on the real bpy module: each case a
+hostile tester found, checked so that the scene is left exactly as it was or every
+target gets its own result."""
+
+import numpy as np
+import pytest
+
+bpy = pytest.importorskip("bpy")
+
+import blender_addon  # noqa: E402
+from blender_addon import actions, session  # noqa: E402
+from motion_core.root_motion import rows_to_absolute  # noqa: E402
+from motion_core.sample_takes import walk_cycle  # noqa: E402
+from motion_core.skeleton import H36M  # noqa: E402
+from sample_rigs.rigs import build_rig, key_take  # noqa: E402
+
+CUT = 76  # at 25 fps: 3 s of history, 1 s of truth after it
+
+
+@pytest.fixture
+def scene():
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    blender_addon.register()
+    scene = bpy.context.scene
+    scene.render.fps, scene.render.fps_base = 25, 1.0
+    scene.frame_set(CUT)
+    yield scene
+    blender_addon.unregister()
+
+
+def walker(name="Walker", action=None):
+    obj = build_rig("h36m", name=name)
+    if action is None:
+        key_take(obj, rows_to_absolute(walk_cycle(H36M, 5.0), H36M), action_name="walk")
+    else:
+        obj.animation_data_create().action = action
+        actions.assign(obj, action)
+    return obj
+
+
+def select(*objects):
+    for obj in bpy.data.objects:
+        obj.select_set(obj in objects)
+    bpy.context.view_layer.objects.active = objects[0]
+
+
+def settings(model="constant-velocity", cut=CUT, horizon=1.0, **more):
+    return session.ContinuationSettings(model=model, cut_frame=cut, horizon_seconds=horizon, **more)
+
+
+def scene_state():
+    """Every action's keys (as bytes: NaN compares equal), every object and what it plays."""
+    state = {"objects": sorted(bpy.data.objects.keys())}
+    for obj in bpy.data.objects:
+        if obj.type == "ARMATURE":
+            action = obj.animation_data.action if obj.animation_data else None
+            state[obj.name] = (
+                action.name if action else None,
+                {k: {a: v.tobytes() for a, v in keys.items()}
+                 for k, keys in actions.snapshot(action, obj).items()} if action else None,
+            )
+    state["actions"] = sorted(bpy.data.actions.keys())
+    return state
+
+
+def run_operator(scene, model="constant-velocity", horizon=1.0):
+    props = scene.motion_continuation
+    props.model, props.horizon = model, horizon
+    return bpy.ops.motion.continue_motion()
+
+
+def test_two_armatures_sharing_one_action_each_keep_their_result(scene):
+    first = walker("First")
+    second = walker("Second", first.animation_data.action)
+    select(first, second)
+    assert run_operator(scene) == {"FINISHED"}
+    results = [first.animation_data.action, second.animation_data.action]
+    assert None not in results and results[0] != results[1]
+    assert all(a.name.startswith("walk.continued") for a in results)
+    assert bpy.data.actions.get("walk") is not None  # the user's take, untouched
+    for obj in (first, second):
+        assert obj[session.RESULT]["action"] == obj.animation_data.action.name
+    # Discarding one leaves the other's result alone.
+    session.discard_continuation(first)
+    assert first.animation_data.action.name == "walk"
+    assert second.animation_data.action == results[1] and results[1].name in bpy.data.actions
+
+
+def test_one_bad_target_of_two_changes_nothing(scene):
+    good = walker("Good")
+    bad = build_rig("h36m", name="Unanimated")
+    select(good, bad)
+    before = scene_state()
+    with pytest.raises(RuntimeError, match="Unanimated has no animation"):
+        run_operator(scene)
+    assert scene_state() == before
+    assert session.RESULT not in good
+
+
+@pytest.mark.parametrize(
+    ("cut", "pad"), [(-20, True), (0, False), (200, False), (126, True)]
+)
+def test_cuts_outside_the_take_are_refused(scene, cut, pad):
+    obj = walker()
+    before = scene_state()
+    with pytest.raises(session.ContinuationError, match="outside Walker's take"):
+        session.continue_armature(obj, scene, settings(cut=cut, pad_history=pad))
+    assert scene_state() == before
+
+
+def test_the_last_key_is_a_valid_cut_and_has_no_truth(scene):
+    obj = walker()
+    last = int(actions.frame_range(obj.animation_data.action)[1])
+    result = session.continue_armature(obj, scene, settings(cut=last))
+    assert result.error_mm is None and result.frames[0] == last + 1
+
+
+def test_an_action_without_keys_is_refused(scene):
+    obj = walker("Empty", bpy.data.actions.new("empty"))
+    before = scene_state()
+    with pytest.raises(session.ContinuationError, match="no keys"):
+        session.continue_armature(obj, scene, settings())
+    assert scene_state() == before
+
+
+@pytest.mark.parametrize(
+    ("scale", "message"), [((-1.0, 1.0, 1.0), "mirrored"), ((0.0, 0.0, 0.0), "zero scale")]
+)
+def test_mirrored_or_flattened_rigs_are_refused(scene, scale, message):
+    obj = walker()
+    obj.scale = scale
+    bpy.context.view_layer.update()
+    before = scene_state()
+    with pytest.raises(session.ContinuationError, match=message):
+        session.continue_armature(obj, scene, settings())
+    assert scene_state() == before
+
+
+def test_nan_keys_after_the_cut_leave_finite_errors_and_say_so(scene):
+    obj = walker()
+    for curve in actions.fcurves_of(obj.animation_data.action, obj):
+        points = curve.keyframe_points
+        for k in range(len(points)):
+            if points[k].co.x > CUT + 10:
+                points[k].co.y = float("nan")
+        curve.update()
+    result = session.continue_armature(obj, scene, settings())
+    assert result.error_mm is not None and np.all(np.isfinite(result.error_mm))
+    assert len(result.error_mm) < 25 and any("NaN" in w for w in result.warnings)
+    stored = obj[session.RESULT]
+    assert all(np.isfinite(stored["error_mm"])) and len(stored["error_seconds"]) == len(
+        stored["error_mm"]
+    )
+
+
+def test_a_minute_keeps_the_hips_above_the_floor(scene):
+    obj = walker()
+    history_heights = [obj.pose.bones["Hips"].head.z]
+    result = session.continue_armature(obj, scene, settings(horizon=60.0))
+    assert result.frames[-1] == CUT + 60 * 25
+    heights = []
+    for frame in (CUT + 250, CUT + 1000, CUT + 1500):
+        scene.frame_set(frame)
+        heights.append((obj.matrix_world @ obj.pose.bones["Hips"].head).z)
+    scene.frame_set(CUT)
+    history_heights.append((obj.matrix_world @ obj.pose.bones["Hips"].head).z)
+    assert min(heights) > 0.5 * max(history_heights)
