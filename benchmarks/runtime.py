@@ -31,7 +31,7 @@ from motion_core.skeleton import get_skeleton
 CASES = [
     ("cha", "h36m", "cpu"), ("cha", "h36m", "paper"), ("dgcn", "h36m", "cpu"),
     ("dgcn", "h36m", "paper"), ("cha", "cmu", "cpu"), ("dgcn", "cmu", "cpu"),
-]  # fmt: skip
+]
 
 
 def _stats(dataset: str) -> NormalizationStats:

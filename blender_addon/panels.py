@@ -59,9 +59,11 @@ class VIEW3D_PT_motion_continuation(bpy.types.Panel):
             errors = list(state.get("error_mm", []))
             if errors:
                 scene_errors = list(state.get("error_scene", []))
+                mean_scene = sum(scene_errors) / len(scene_errors)
                 box.label(text=f"Mean error {sum(errors) / len(errors):.0f} mm "
-                               f"({sum(scene_errors) / len(scene_errors):.3f} units)")  # fmt: skip
-                box.label(text=f"At the end: {errors[-1]:.0f} mm after {len(errors) / 25:.2f} s")
+                               f"({mean_scene:.3f} units)")
+                seconds = state["error_seconds"][-1]
+                box.label(text=f"At the end: {errors[-1]:.0f} mm after {seconds:.2f} s")
             else:
                 box.label(text="No truth after the cut to compare with")
             box.prop(settings, "show_error_lines")

@@ -229,7 +229,7 @@ def write_motion(
     basis = retarget.bone_basis_from_targets(
         layout.parents, layout.rest_local, held.object_world, held.basis, targets,
         (binding.root_bone, root_heads),
-    )  # fmt: skip
+    )
     channels = []
     for b, name in enumerate(layout.names):
         mode = held.modes[b]

@@ -27,14 +27,14 @@ H36M_ACTIONS = (
     "walking", "eating", "smoking", "discussion", "directions", "greeting", "phoning", "posing",
     "purchases", "sitting", "sittingdown", "takingphoto", "waiting", "walkingdog",
     "walkingtogether",
-)  # fmt: skip
+)
 H36M_TRAIN_SUBJECTS = (1, 6, 7, 8, 9, 11)
 H36M_TEST_SUBJECT = 5
 H36M_SUBACTIONS = (1, 2)
 CMU_ACTIONS = (
     "basketball", "basketball_signal", "directing_traffic", "jumping", "running", "soccer",
     "walking", "washwindow",
-)  # fmt: skip
+)
 CMU_TRAIN_TRIALS = (1, 2, 3, 4, 5)
 CMU_TEST_TRIALS = (1,)
 SOURCE_FPS = 50

@@ -29,14 +29,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--actions", nargs="+", help="a subset of the data set's actions")
     parser.add_argument("--json", help="write the result here")
     args = parser.parse_args(argv)
-    try:
-        data_root = datasets.resolve_data_root(args.data)
+    try:  # the model first: a wrong name is said even where the data is absent
         predictor = runtime.load(args.model)
-    except (
-        datasets.MissingDataError,
-        KeyError,
-        ValueError,
-    ) as error:  # WeightsError is a ValueError
+        data_root = datasets.resolve_data_root(args.data)
+    except (datasets.MissingDataError, KeyError, ValueError) as error:  # WeightsError too
         print(f"error: {error}", file=sys.stderr)
         return 2
     if predictor.output == "positions" and args.metric != "mpjpe":
@@ -66,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
     result = protocol.evaluate(
         predictor.predict, args.dataset, args.metric, data_root, args.windows,
         args.actions, predictor.name, progress,
-    )  # fmt: skip
+    )
     print(protocol.markdown_table(result))
     if args.json:
         protocol.write_json(result, args.json)

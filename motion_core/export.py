@@ -24,7 +24,7 @@ RUNTIME_KIND = {"cha": "cha", "dgcn": "dgcn", "dgcn3d": "dgcn"}
 def export_model(
     cfg: dict, state_dict: dict, stats, path: str | Path, name: str, extra: dict | None = None,
     param_dtype=np.float32,
-) -> Path:  # fmt: skip
+) -> Path:
     """A model configuration (``motion_core.models.config``), its state dict and the
     normalisation statistics -> a weights file at ``path``."""
     params = {
@@ -39,7 +39,7 @@ def export_model(
         extra={"kind": cfg["kind"], "space": space(cfg["kind"]), "preset": cfg["preset"],
                "train": cfg["train"], **(extra or {})},
         param_dtype=param_dtype,
-    )  # fmt: skip
+    )
 
 
 def config_from_weights(weights: Weights) -> dict:
@@ -47,7 +47,7 @@ def config_from_weights(weights: Weights) -> dict:
     return {
         "kind": extra["kind"], "dataset": weights.skeleton, "preset": extra["preset"],
         "model": weights.config, "train": extra["train"],
-    }  # fmt: skip
+    }
 
 
 def torch_model_from_weights(weights: Weights):
@@ -95,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
     path = export_model(
         checkpoint["config"], model.state_dict(), stats_from_tensors(checkpoint["stats"]), out,
         args.name or out.stem, extra, np.float16 if args.half else np.float32,
-    )  # fmt: skip
+    )
     print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
     return 0
 

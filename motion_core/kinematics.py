@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from motion_core.rotations import expmap_to_rotmat, expmap_to_rotmat_torch
+from motion_core.rotations import expmap_to_rotmat
 from motion_core.skeleton import Skeleton
 
 # +90 degrees about X: canonical Y (up) -> Blender Z, canonical +Z (forward) -> Blender -Y.
@@ -78,23 +78,3 @@ def forward_kinematics(
 ) -> np.ndarray:
     """Data-set rows -> joint positions in mm. (..., 3 + 3J) -> (..., J, 3)."""
     return forward_kinematics_with_rotations(frames, skeleton, zero_root)[0]
-
-
-def forward_kinematics_torch(frames, skeleton: Skeleton, zero_root: bool = True):
-    """torch version of :func:`forward_kinematics`, differentiable.
-    (..., 3 + 3J) -> (..., J, 3)."""
-    import torch
-
-    lead = frames.shape[:-1]
-    expmaps = frames[..., 3:].reshape(*lead, skeleton.num_joints, 3)
-    local = expmap_to_rotmat_torch(expmaps).transpose(-1, -2)
-    offsets = torch.as_tensor(skeleton.offsets_mm, dtype=frames.dtype, device=frames.device)
-    eye = torch.eye(3, dtype=frames.dtype, device=frames.device).expand(*lead, 3, 3)
-    rotations = [eye if zero_root else local[..., 0, :, :]]
-    root = offsets[0].expand(*lead, 3)
-    positions = [root if zero_root else root + frames[..., 0:3]]
-    for j in range(1, skeleton.num_joints):
-        p = int(skeleton.parents[j])
-        positions.append(positions[p] + (rotations[p] @ offsets[j].unsqueeze(-1)).squeeze(-1))
-        rotations.append(rotations[p] @ local[..., j, :, :])
-    return torch.stack(positions, -2)

@@ -98,7 +98,7 @@ def _whole_run(curve: Path | None) -> str:
 def ablation_section(
     weights, result: dict, curve: Path | None, other_path: Path, other_curve: Path | None,
     data_root: Path,
-) -> list[str]:  # fmt: skip
+) -> list[str]:
     """This DGCN (its protocol ``result`` on its primary metric) beside another DGCN run,
     averaged over the evaluable actions."""
     other = load_weights(other_path)
@@ -111,7 +111,7 @@ def ablation_section(
     other_result = protocol.evaluate(
         runtime.from_weights(other).predict, other.skeleton, metric, data_root,
         model_name=other.name,
-    )  # fmt: skip
+    )
     rows, runs = {}, []
     for w, r, c in ((weights, result, curve), (other, other_result, other_curve)):
         arm, details = _ablation_arm(w)
@@ -172,14 +172,14 @@ def curve_section(curve: Path | None) -> list[str]:
     ]
     for r in rows[::step] + ([rows[-1]] if rows and (len(rows) - 1) % step else []):
         lines.append(f"| {r['step']} | {float(r['wall_seconds']) / 60:.1f} | {r['train_loss']} | "
-                     f"{float(r['validation_error']):.4f} |")  # fmt: skip
+                     f"{float(r['validation_error']):.4f} |")
     return lines + [""]
 
 
 def card(
     weights_path: Path, curve: Path | None, data_root: Path,
     ablation: Path | None = None, ablation_curve: Path | None = None,
-) -> str:  # fmt: skip
+) -> str:
     weights = load_weights(weights_path)
     predictor = runtime.from_weights(weights)
     extra = weights.meta["extra"]
@@ -246,7 +246,7 @@ def main(argv: list[str] | None = None) -> int:
     text = card(
         args.weights, args.curve, datasets.resolve_data_root(args.data),
         args.ablation, args.ablation_curve,
-    )  # fmt: skip
+    )
     out = args.out or args.weights.with_suffix(".md")
     out.write_text(text)
     print(f"wrote {out}")

@@ -71,7 +71,7 @@ def cmu_window_starts(length: int, windows: int) -> list[int]:
 def standard_windows(
     dataset: str, action: str, data_root: Path, windows: int = 8,
     observed: int = OBSERVED, predicted: int = PREDICTED,
-) -> ProtocolWindows:  # fmt: skip
+) -> ProtocolWindows:
     """The standard windows of one action. Raises MissingDataError naming the files."""
     if windows not in WINDOW_COUNTS:
         raise ValueError(f"the protocols define {WINDOW_COUNTS} windows, not {windows}")
@@ -148,7 +148,7 @@ def evaluate(
     predict: Callable[[np.ndarray, int], np.ndarray], dataset: str, metric: str,
     data_root: Path, windows: int = 8, actions: Sequence[str] | None = None,
     model_name: str = "model", progress: Callable | None = None,
-) -> dict:  # fmt: skip
+) -> dict:
     """Run a predictor over the protocol; the result in the shape the CLI writes.
 
     ``predict(observed (N, 50, W), horizon) -> (N, horizon, W)`` data-set rows, or
@@ -163,7 +163,7 @@ def evaluate(
         "dataset": dataset, "model": model_name, "metric": metric, "windows": windows,
         "horizons_ms": [int(ms) for ms in columns], "actions": {}, "average": {},
         "not_evaluated": {},
-    }  # fmt: skip
+    }
     iterator = progress(actions) if progress else actions
     for action in iterator:
         try:

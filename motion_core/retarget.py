@@ -52,9 +52,7 @@ import numpy as np
 from motion_core.kinematics import CANONICAL_TO_BLENDER, forward_kinematics_with_rotations
 from motion_core.rotations import (
     BLENDER_EULER_ORDERS,
-    axis_angle_to_expmap,
     euler_make_continuous,
-    euler_to_rotmat,
     expmap_to_quat,
     expmap_to_rotmat,
     quat_make_continuous,
@@ -370,18 +368,6 @@ def _axis_angle_channels(rotations: np.ndarray, previous: np.ndarray | None) -> 
         [np.unwrap(angle * flips, axis=0)[..., None], axis * flips[..., None]], -1
     )
     return channels if previous is None else channels[1:]
-
-
-def channels_to_rotation(values: np.ndarray, mode: str) -> np.ndarray:
-    """A bone's rotation channel values in ``mode`` -> rotation matrices.
-    (..., 4|3) -> (..., 3, 3)."""
-    if mode == "QUATERNION":
-        return quat_to_rotmat(values)
-    if mode == "AXIS_ANGLE":
-        return expmap_to_rotmat(axis_angle_to_expmap(values))
-    if mode in BLENDER_EULER_ORDERS:
-        return euler_to_rotmat(values, mode)
-    raise ValueError(f"unknown rotation mode {mode!r}; use one of {ROTATION_MODES}")
 
 
 def resample_motion(

@@ -40,7 +40,7 @@ def standing_height(skeleton: Skeleton) -> float:
 def rows_to_trajectory(
     rows: np.ndarray, skeleton: Skeleton, steps_per_row: int = SUBSAMPLE,
     start_position: np.ndarray | None = None, start_rotation: np.ndarray | None = None,
-) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+) -> tuple[np.ndarray, np.ndarray]:
     """Data-set rows -> root trajectory. (T, W) -> (T, 3), (T, 3, 3).
 
     ``steps_per_row`` is how many source frames one row spans (2 for the 25 Hz
@@ -72,7 +72,7 @@ def rows_to_trajectory(
 def trajectory_to_rows(
     positions: np.ndarray, rotations: np.ndarray, skeleton: Skeleton,
     steps_per_row: int = SUBSAMPLE,
-) -> np.ndarray:  # fmt: skip
+) -> np.ndarray:
     """Root trajectory -> the six root columns of data-set rows. (T, 3), (T, 3, 3) -> (T, 6).
 
     For H3.6M each row's delta is 1 / ``steps_per_row`` of the step from the
@@ -112,7 +112,7 @@ def trajectory_to_rows(
 def rows_to_absolute(
     rows: np.ndarray, skeleton: Skeleton, steps_per_row: int = SUBSAMPLE,
     start_position: np.ndarray | None = None, start_rotation: np.ndarray | None = None,
-) -> np.ndarray:  # fmt: skip
+) -> np.ndarray:
     """Data-set rows -> the same rows with the root absolute: columns 0-2 its position
     (mm), 3-5 its orientation's exponential map (the data's form), as
     :class:`motion_core.retarget.CanonicalMotion` holds motion. (T, W) -> (T, W)."""

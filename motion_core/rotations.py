@@ -81,7 +81,7 @@ def rotmat_to_quat(rotmat) -> np.ndarray:
                       m[..., 1, 2] + m[..., 2, 1], 1 - m00 - m11 + m22], -1),
         ],
         -2,
-    )  # fmt: skip
+    )
     pivot = np.argmax(np.stack([trace, m00, m11, m22], -1), axis=-1)
     q = np.take_along_axis(candidates, pivot[..., None, None], axis=-2)[..., 0, :]
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
@@ -176,7 +176,7 @@ def rotmat_to_euler(rotmat, order: str = "XYZ") -> np.ndarray:
     locked = cos_b < 1e-9
     b = np.arctan2(-s * m[..., k, i], cos_b)
     a = np.where(locked, np.arctan2(-s * m[..., j, k], m[..., j, j]),
-                 np.arctan2(s * m[..., k, j], m[..., k, k]))  # fmt: skip
+                 np.arctan2(s * m[..., k, j], m[..., k, k]))
     c = np.where(locked, 0.0, np.arctan2(s * m[..., j, i], m[..., i, i]))
     out = np.empty(m.shape[:-2] + (3,))
     out[..., i], out[..., j], out[..., k] = a, b, c
@@ -272,27 +272,6 @@ def rotmat_to_euler_martinez(rotmat) -> np.ndarray:
     e1 = np.where(generic, np.arctan2(m[..., 1, 2] / cos_e2, m[..., 2, 2] / cos_e2), delta)
     e3 = np.where(generic, np.arctan2(m[..., 0, 1] / cos_e2, m[..., 0, 0] / cos_e2), 0.0)
     return np.stack([e1, e2, e3], -1).astype(dtype, copy=False)
-
-
-# ---- torch (training losses and the 3D data) ----------------------------------
-def expmap_to_rotmat_torch(expmap):
-    """torch version of :func:`expmap_to_rotmat`, differentiable at 0. (..., 3) -> (..., 3, 3)."""
-    import torch
-
-    theta2 = (expmap * expmap).sum(-1)
-    small = theta2 < _SMALL**2
-    theta = torch.sqrt(torch.where(small, torch.ones_like(theta2), theta2))
-    a = torch.where(small, 1.0 - theta2 / 6.0, torch.sin(theta) / theta)
-    b = torch.where(small, 0.5 - theta2 / 24.0, (1.0 - torch.cos(theta)) / theta**2)
-    x, y, z = expmap.unbind(-1)
-    zero = torch.zeros_like(x)
-    k = torch.stack(
-        [torch.stack([zero, -z, y], -1), torch.stack([z, zero, -x], -1),
-         torch.stack([-y, x, zero], -1)],
-        -2,
-    )  # fmt: skip
-    eye = torch.eye(3, dtype=expmap.dtype, device=expmap.device)
-    return eye + a[..., None, None] * k + b[..., None, None] * (k @ k)
 
 
 def rotation_between(a, b) -> np.ndarray:

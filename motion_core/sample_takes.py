@@ -48,7 +48,7 @@ def _walk_directions(phase: np.ndarray) -> dict[str, tuple[str, np.ndarray]]:
 def walk_cycle(
     skeleton: Skeleton, seconds: float = 6.0, fps: float = MODEL_FPS,
     stride_hz: float = 0.9, speed_mm_s: float = 1200.0,
-) -> np.ndarray:  # fmt: skip
+) -> np.ndarray:
     """A walk in data-set rows (the root in the data set's own coding, see
     :mod:`motion_core.root_motion`; the hips start 918 mm above the origin,
     facing +Z).

@@ -28,7 +28,7 @@ H36M_SHORT = {
         "takingphoto": [0.15, 0.36, 0.59, 0.71], "walkingdog": [0.67, 1.03, 1.95, 2.32],
         "walkingtogether": [0.15, 0.32, 0.52, 0.60],
     },
-}  # fmt: skip
+}
 
 # Table 3.4: CHA, H3.6M, 560 / 840 / 1000 ms.
 H36M_LONG = {
@@ -39,7 +39,7 @@ H36M_LONG = {
         "takingphoto": [1.06, 1.19, 1.27], "walkingdog": [1.65, 1.86, 1.90],
         "walkingtogether": [0.88, 0.99, 1.32],
     },
-}  # fmt: skip
+}
 
 # Tables 4.1 / 4.2: DGCN in 3D, H3.6M, mm.
 H36M_SHORT_MM = {
@@ -51,7 +51,7 @@ H36M_SHORT_MM = {
         "takingphoto": [6.8, 15.6, 40.7, 52.9], "walkingdog": [22.8, 48.3, 95.8, 116.3],
         "walkingtogether": [8.3, 18.2, 34.2, 43.1],
     },
-}  # fmt: skip
+}
 
 # Tables 3.5 / 3.6 (CHA, 80..1000 ms) and 4.3 (DGCN, 80..400 ms), CMU.
 CMU_SHORT = {
@@ -67,7 +67,7 @@ CMU_SHORT = {
         "running": [0.24, 0.35, 0.43, 0.49], "soccer": [0.16, 0.30, 0.70, 0.84],
         "walking": [0.30, 0.40, 0.38, 0.45], "washwindow": [0.21, 0.29, 0.60, 0.78],
     },
-}  # fmt: skip
+}
 CMU_LONG = {
     "cha": {
         "basketball": [1.21, 1.37, 1.47, 1.54], "basketball_signal": [1.30, 1.44, 1.47, 1.52],
@@ -75,7 +75,7 @@ CMU_LONG = {
         "running": [0.56, 0.59, 0.57, 0.55], "soccer": [1.19, 1.36, 1.39, 1.47],
         "walking": [0.58, 0.68, 0.77, 0.78], "washwindow": [1.17, 1.21, 1.37, 1.32],
     },
-}  # fmt: skip
+}
 CMU_SHORT_MM = {
     "dgcn3d": {
         "basketball": [10.5, 19.0, 38.9, 49.0], "basketball_signal": [2.3, 4.4, 10.1, 13.9],
@@ -83,7 +83,7 @@ CMU_SHORT_MM = {
         "running": [20.5, 32.3, 49.5, 54.7], "soccer": [9.8, 21.9, 49.1, 63.2],
         "walking": [5.7, 10.2, 18.4, 21.1], "washwindow": [4.9, 10.1, 27.9, 37.2],
     },
-}  # fmt: skip
+}
 
 
 def published(kind: str, dataset: str, metric: str) -> dict[str, dict[str, float]]:

@@ -144,7 +144,7 @@ def stats_to_tensors(stats: datasets.NormalizationStats) -> dict:
     return {
         "mean": torch.as_tensor(stats.mean), "std": torch.as_tensor(stats.std),
         "used_dims": torch.as_tensor(stats.used_dims),
-    }  # fmt: skip
+    }
 
 
 def stats_from_tensors(saved: dict) -> datasets.NormalizationStats:
@@ -201,7 +201,7 @@ class Trainer:
             "best_validation": self.best_validation, "best_step": self.best_step,
             "optimizer": self.optimizer.state_dict(), "torch_rng": torch.get_rng_state(),
             "sampler_rng": self.data.sampler.state(),
-        }  # fmt: skip
+        }
 
     def save(self, name: str) -> None:
         tmp = self.out / f"{name}.tmp"
@@ -271,7 +271,7 @@ class Trainer:
         bar = tqdm(
             total=total, initial=self.step, desc=self.out.name, unit="step", file=sys.stderr,
             mininterval=1.0 if sys.stderr.isatty() else 60.0,  # a log file gets a line a minute
-        )  # fmt: skip
+        )
         last_error = self.best_validation
         tick = time.monotonic()
         while self.step < total:

@@ -33,7 +33,7 @@ REST_POSES = {
         "a": {"LeftUpLeg": _DOWN, "RightUpLeg": _DOWN, "LeftArm": _DOWN_LEFT,
               "RightArm": _DOWN_RIGHT},
     },
-}  # fmt: skip
+}
 
 
 def rest_expmaps(skeleton: Skeleton, rest: str) -> np.ndarray:

@@ -6,9 +6,8 @@ from motion_core.kinematics import (
     CANONICAL_TO_BLENDER,
     canonical_to_blender,
     forward_kinematics,
-    forward_kinematics_torch,
     forward_kinematics_with_rotations,
-)  # fmt: skip
+)
 from motion_core.rotations import expmap_to_rotmat
 from motion_core.skeleton import CMU, H36M
 
@@ -73,13 +72,6 @@ def test_global_rotations_are_consistent_with_positions(real_frames):
         np.testing.assert_allclose(
             positions[:, j], positions[:, p] + rotations[:, p] @ H36M.offsets_mm[j], atol=1e-9
         )
-
-
-def test_torch_matches_numpy(real_frames):
-    torch = pytest.importorskip("torch")
-    frames = real_frames["cmu"]
-    got = forward_kinematics_torch(torch.tensor(frames), CMU, zero_root=True).numpy()
-    np.testing.assert_allclose(got, forward_kinematics(frames, CMU, zero_root=True), atol=1e-8)
 
 
 def test_wrong_width_is_refused():

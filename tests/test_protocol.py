@@ -81,7 +81,7 @@ def test_cli_writes_the_documented_json(data_root, tmp_path, capsys):
     code = evaluate.main([
         "--dataset", "cmu", "--model", "constant-velocity", "--metric", "mpjpe",
         "--json", str(out), "--data", str(data_root),
-    ])  # fmt: skip
+    ])
     assert code == 0
     result = json.loads(out.read_text())
     assert set(result) == {

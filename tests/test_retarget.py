@@ -60,19 +60,22 @@ def angles(expmaps_a, expmaps_b):
 
 
 # ---- rotation channels ---------------------------------------------------------------
+def scipy_rotation(channels: np.ndarray, mode: str) -> np.ndarray:
+    """Blender rotation channels read by scipy. (N, 4|3) -> (N, 3, 3)."""
+    if mode == "QUATERNION":
+        return Rotation.from_quat(channels[:, [1, 2, 3, 0]]).as_matrix()
+    if mode == "AXIS_ANGLE":
+        return Rotation.from_rotvec(channels[:, :1] * channels[:, 1:]).as_matrix()
+    # Blender's "XYZ" applies X first about fixed axes: scipy's extrinsic "xyz".
+    angles = channels[:, ["XYZ".index(a) for a in mode]]
+    return Rotation.from_euler(mode.lower(), angles).as_matrix()
+
+
 @pytest.mark.parametrize("mode", retarget.ROTATION_MODES)
 def test_rotation_channels_match_scipy(mode):
     rotations = Rotation.random(500, random_state=2)
     channels = retarget.rotation_to_channels(rotations.as_matrix(), mode)
-    if mode == "QUATERNION":
-        expected = Rotation.from_quat(channels[:, [1, 2, 3, 0]])
-    elif mode == "AXIS_ANGLE":
-        expected = Rotation.from_rotvec(channels[:, :1] * channels[:, 1:])
-    else:  # Blender's "XYZ" applies X first about fixed axes: scipy's extrinsic "xyz"
-        expected = Rotation.from_euler(mode.lower(), channels[:, ["XYZ".index(a) for a in mode]])
-    np.testing.assert_allclose(expected.as_matrix(), rotations.as_matrix(), atol=1e-10)
-    back = retarget.channels_to_rotation(channels, mode)
-    np.testing.assert_allclose(back, rotations.as_matrix(), atol=1e-10)
+    np.testing.assert_allclose(scipy_rotation(channels, mode), rotations.as_matrix(), atol=1e-10)
 
 
 @pytest.mark.parametrize("mode", retarget.ROTATION_MODES)
@@ -97,8 +100,7 @@ def test_rotation_channels_are_continuous(mode):
     following = retarget.rotation_to_channels(rotations[2:], mode, previous)
     assert np.abs(following[0] - previous).max() < 0.2
     assert np.abs(np.diff(following, axis=0)).max() < 0.2
-    back = retarget.channels_to_rotation(following, mode)
-    np.testing.assert_allclose(back, rotations[2:], atol=1e-10)
+    np.testing.assert_allclose(scipy_rotation(following, mode), rotations[2:], atol=1e-10)
 
 
 # ---- binding -----------------------------------------------------------------------

@@ -135,7 +135,7 @@ def test_round_trip_every_rotation_mode_on_a_moved_rig(takes, scene, fps, fps_ba
     obj = build_rig(
         H36M, rest="a", rotation_mode=ROTATION_MODES, location=(1.0, -2.0, 0.5),
         rotation=(0.3, -0.2, 2.5), scale=1.7,
-    )  # fmt: skip
+    )
     user_action = key_take(obj, frames)
     binding = rig.bind(obj, H36M)
     cut, scene_fps = 20, fps / fps_base

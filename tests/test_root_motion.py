@@ -22,7 +22,7 @@ def world_joints(rows, skeleton, steps_per_row):
         (CMU, datasets.cmu_take("test", "walking", 1), False),
     ],
     ids=["h36m-50hz", "h36m-25hz", "cmu"],
-)  # fmt: skip
+)
 def test_integrated_root_keeps_the_stance_foot_still(data_root, skeleton, take, full_rate):
     rows = datasets.load_take(take, data_root, full_rate=full_rate)[:600]
     steps = 1 if full_rate else 2

@@ -155,16 +155,6 @@ def test_martinez_euler_matches_the_reference_loop():
     np.testing.assert_allclose(rot.rotmat_to_euler_martinez(mats), expected, atol=1e-12)
 
 
-def test_torch_expmap_matches_numpy_and_has_finite_gradient_at_zero():
-    torch = pytest.importorskip("torch")
-    r = random_expmaps(100)
-    got = rot.expmap_to_rotmat_torch(torch.tensor(r)).numpy()
-    np.testing.assert_allclose(got, rot.expmap_to_rotmat(r), atol=1e-12)
-    zero = torch.zeros(3, dtype=torch.float64, requires_grad=True)
-    rot.expmap_to_rotmat_torch(zero).sum().backward()
-    assert torch.isfinite(zero.grad).all()
-
-
 def test_rotation_between_takes_a_to_b_by_the_shortest_arc():
     a = RNG.normal(size=(200, 3))
     b = RNG.normal(size=(200, 3))

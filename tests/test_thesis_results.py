@@ -15,11 +15,11 @@ def test_cmu_averages_match_the_printed_ones():
     np.testing.assert_allclose(
         averages("cha", "cmu", "euler", (80, 160, 320, 400, 560, 720, 840, 1000)),
         [0.30, 0.50, 0.83, 0.96, 1.18, 1.29, 1.38, 1.41], atol=0.011,
-    )  # fmt: skip
+    )
     np.testing.assert_allclose(averages("dgcn", "cmu", "euler", (80, 160, 320, 400)),
-                               [0.23, 0.38, 0.69, 0.78], atol=0.006)  # fmt: skip
+                               [0.23, 0.38, 0.69, 0.78], atol=0.006)
     np.testing.assert_allclose(averages("dgcn3d", "cmu", "mpjpe", (80, 160, 320, 400)),
-                               [8.96, 17.16, 36.84, 46.56], atol=0.06)  # fmt: skip
+                               [8.96, 17.16, 36.84, 46.56], atol=0.06)
 
 
 def test_h36m_tables_cover_the_evaluable_actions():

@@ -53,12 +53,12 @@ def _cha(dataset: str, preset: str) -> dict:
     model = {
         "skeleton": dataset, "observed_frames": 50, "short_window": 20, "filters": [64, 256, 320],
         "kernel": 5, "feature": 256, "decoder_hidden": 256, "dropout": 0.2,
-    }  # fmt: skip
+    }
     train = {
         "batch_size": 16, "lr": 5e-5, "weight_decay": 1e-5, "lr_decay": 1.0, "lr_decay_every": 0,
         "grad_clip": None, "steps": 200_000, "output_frames": 25, "eta": 0.9,
         "validate_every": 2_000, "validation_windows": 256, "seed": 0,
-    }  # fmt: skip
+    }
     if preset == "cpu":
         # Measured on this machine's 2 cores (shared): Table 3.1 at batch 16
         # and 25 recursive frames runs 0.46 steps/s (7 k samples a minute is
@@ -70,7 +70,7 @@ def _cha(dataset: str, preset: str) -> dict:
         train.update(
             batch_size=32, lr=5e-4, lr_decay=0.5, lr_decay_every=2_200, steps=6_500,
             output_frames=10, validate_every=500, validation_windows=128,
-        )  # fmt: skip
+        )
     return {"model": model, "train": train}
 
 
@@ -106,13 +106,13 @@ def _dgcn(kind: str, dataset: str, preset: str) -> dict:
         "nodes": _nodes(kind, dataset), "input_frames": 10, "output_frames": 10,
         "dct_coefficients": 15, "width": 256, "growth": 100, "blocks": 12, "dense": True,
         "activation": "leaky_relu", "dropout": 0.5,
-    }  # fmt: skip
+    }
     train = {
         "batch_size": 16, "lr": 5e-4, "weight_decay": 0.0, "lr_decay": 0.96,
         "lr_decay_every": 2 * STEPS_PER_EPOCH[dataset], "grad_clip": 1.0,
         "steps": 50 * STEPS_PER_EPOCH[dataset], "validate_every": STEPS_PER_EPOCH[dataset],
         "validation_windows": 256, "seed": 0,
-    }  # fmt: skip
+    }
     if preset.startswith("cpu"):
         # Batch 32 and a 10x learning rate. ``cpu-short``: the paper's short-term
         # network (10 -> 10, 15 DCT coefficients), the one behind the thesis's
@@ -127,12 +127,12 @@ def _dgcn(kind: str, dataset: str, preset: str) -> dict:
         if not short:
             model.update(output_frames=25, dct_coefficients=35)
         steps = {(True, "dgcn"): 8_000, (True, "dgcn3d"): 5_500,
-                 (False, "dgcn"): 27_000, (False, "dgcn3d"): 14_500}[short, kind]  # fmt: skip
+                 (False, "dgcn"): 27_000, (False, "dgcn3d"): 14_500}[short, kind]
         decay, times = (0.8, 10) if short else (0.9, 11)
         train.update(
             batch_size=32, lr=1e-3, lr_decay=decay, lr_decay_every=steps // times, steps=steps,
             validate_every=500 if short else 1_000, validation_windows=256,
-        )  # fmt: skip
+        )
     if preset.endswith("-residual"):
         # the residual GCN's width is set to match the dense one's parameter count
         model.update(dense=False, activation="tanh", width=_matching_residual_width(model))

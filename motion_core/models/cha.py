@@ -78,7 +78,7 @@ class ConvHierarchy(nn.Module):
     def __init__(
         self, skeleton: Skeleton, frames: int, filters: tuple[int, int, int] = (64, 256, 320),
         kernel: int = 5, feature: int = 256, dropout: float = 0.2,
-    ):  # fmt: skip
+    ):
         super().__init__()
         h1, h2, h3 = filters
         self.frames = frames
@@ -136,7 +136,7 @@ class CHA(nn.Module):
         self, skeleton: str = "h36m", observed_frames: int = 50, short_window: int = 20,
         filters: tuple[int, int, int] = (64, 256, 320), kernel: int = 5, feature: int = 256,
         decoder_hidden: int = 256, dropout: float = 0.2,
-    ):  # fmt: skip
+    ):
         super().__init__()
         if not 0 < short_window <= observed_frames:
             raise ValueError(f"short_window must be in 1..{observed_frames}, got {short_window}")

@@ -100,7 +100,7 @@ class GraphBlock(nn.Module):
     def __init__(
         self, in_features: int, out_features: int, nodes: int, activation: str, dropout: float,
         residual: bool,
-    ):  # fmt: skip
+    ):
         super().__init__()
         if residual and in_features != out_features:
             raise ValueError("a residual block needs equal input and output widths")
@@ -134,7 +134,7 @@ class DGCN(nn.Module):
         self, nodes: int, input_frames: int = 10, output_frames: int = 10,
         dct_coefficients: int = 15, width: int = 256, growth: int = 100, blocks: int = 12,
         dense: bool = True, activation: str = "leaky_relu", dropout: float = 0.5,
-    ):  # fmt: skip
+    ):
         super().__init__()
         length = input_frames + output_frames
         if not 0 < dct_coefficients <= length:

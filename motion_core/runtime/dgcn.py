@@ -53,7 +53,7 @@ class DGCNRuntime:
             (_folded_layer(params, f"blocks.{i}.first", self.nodes),
              _folded_layer(params, f"blocks.{i}.second", self.nodes))
             for i in range(config["blocks"])
-        ]  # fmt: skip
+        ]
         self.last = (params["last.weight"], params["last.adjacency"], params["last.bias"])
 
     def _layer(self, x: np.ndarray, layer) -> np.ndarray:
