@@ -34,6 +34,17 @@ LICENCES = {
 }
 
 
+def _row_time(dataset: str) -> str:
+    """What real time one row of the model is, and how the protocol's tables label it."""
+    rate = datasets.ROW_RATE_HZ[dataset]
+    text = f"a row is {1000 / rate:.1f} ms of real time ({rate:g} Hz)"
+    if rate != datasets.MODEL_FPS:
+        text += (f"; the protocol tables below keep the published convention of labelling a row "
+                 f"{1000 // datasets.MODEL_FPS} ms, so their '1000 ms' is "
+                 f"{1000 * datasets.MODEL_FPS / rate:.0f} ms of real motion")
+    return text + "."
+
+
 def _table(rows: dict[str, dict[str, float]], horizons: list[str], decimals: int) -> list[str]:
     lines = [
         "| | " + " | ".join(f"{h} ms" for h in horizons) + " |",
@@ -195,7 +206,7 @@ def card(
         "",
         f"- Model: {extra.get('kind', weights.model)} ({extra.get('space', '')} space), preset "
         f"`{extra.get('preset')}`, {weights.meta['input_frames']} observed frames -> "
-        f"{weights.meta['output_frames']} per pass, 25 Hz.",
+        f"{weights.meta['output_frames']} per pass; {_row_time(dataset)}",
         f"- Data: {dataset}, the standard split ("
         + ("train S1 S6 S7 S8 S9 S11, test S5" if dataset == "h36m" else "train / test folders")
         + "); the last 10 % of every training take is held out for validation. Files missing "
