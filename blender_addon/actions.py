@@ -6,7 +6,8 @@ slotted, layered actions, and key-level copies that leave the user's keys intact
   ``action.fcurves`` on 4.2.
 * :func:`merge_after_cut` rewrites, in a target action, every channel the
   source action animates: the target's keys up to the cut stay exactly as they
-  were (handles, interpolation, easing), the source's keys after the cut follow.
+  were (handles, even automatic ones, interpolation, easing), the source's keys
+  from the cut follow (its key at the cut only where the target has none there).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import numpy as np
 _KEY_FLOATS = {"co": 2, "handle_left": 2, "handle_right": 2, "back": 1, "amplitude": 1, "period": 1}
 _KEY_ENUMS = ("interpolation", "handle_left_type", "handle_right_type", "easing", "type")
 _LAYERED = bpy.app.version >= (4, 4, 0)  # slotted, layered actions
+_SAME_FRAME = 1e-4  # keys this close to the cut are at it
 
 
 def slot_for(action: bpy.types.Action, obj: bpy.types.Object, create: bool = False):
@@ -84,15 +86,23 @@ def read_keys(fcurve) -> dict[str, np.ndarray]:
     return keys
 
 
-def write_keys(fcurve, keys: dict[str, np.ndarray]) -> None:
-    """Replace an F-curve's keys with ``keys`` (as :func:`read_keys` gives them)."""
+def write_keys(fcurve, keys: dict[str, np.ndarray], verbatim: int | None = None) -> None:
+    """Replace an F-curve's keys with ``keys`` (as :func:`read_keys` gives them, in frame
+    order). Blender recomputes automatic handles from each key's new neighbours; the
+    first ``verbatim`` keys (all by default) keep the handles they came with."""
     points = fcurve.keyframe_points
     points.clear()
     count = len(keys["co"])
     points.add(count)
     for name in (*_KEY_FLOATS, *_KEY_ENUMS):
         points.foreach_set(name, np.ascontiguousarray(keys[name]).ravel())
-    fcurve.update()
+    fcurve.update()  # sorts the keys and recomputes every automatic handle
+    kept = slice(0, count if verbatim is None else verbatim)
+    for name in ("handle_left", "handle_right"):
+        handles = np.empty((count, 2), dtype=np.float32)
+        points.foreach_get(name, handles.ravel())
+        handles[kept] = keys[name][kept]
+        points.foreach_set(name, handles.ravel())
 
 
 def _select(keys: dict[str, np.ndarray], mask: np.ndarray) -> dict[str, np.ndarray]:
@@ -105,24 +115,30 @@ def _concatenate(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> dict[str
 
 def merge_after_cut(target, source, cut_frame: float, obj: bpy.types.Object) -> None:
     """In ``target``, every channel ``source`` animates gets ``target``'s keys at or
-    before ``cut_frame`` followed by ``source``'s keys after it; such channels lose
-    their F-curve modifiers (a Cycles modifier would repeat the old take over the
-    new keys). Other channels of ``target`` are not touched."""
+    before ``cut_frame`` (handles untouched), ``source``'s key at the cut where
+    ``target`` has none there (so the channel passes through the pose the source starts
+    from), then ``source``'s keys after it. Such channels lose their F-curve modifiers
+    (a Cycles modifier would repeat the old take over the new keys). Other channels of
+    ``target`` are not touched."""
     target_curves = fcurves_of(target, obj, create=True)
     for curve in fcurves_of(source, obj):
         existing = target_curves.find(curve.data_path, index=curve.array_index)
         incoming = read_keys(curve)
-        after = _select(incoming, incoming["co"][:, 0] > cut_frame + 1e-4)
+        frames = incoming["co"][:, 0]
         if existing is None:
             group = curve.group.name if curve.group else None
             existing = new_fcurve(target_curves, curve.data_path, curve.array_index, group)
-            kept = _select(incoming, incoming["co"][:, 0] <= cut_frame + 1e-4)
+            own = _select(incoming, frames <= cut_frame + _SAME_FRAME)
         else:
             own = read_keys(existing)
-            kept = _select(own, own["co"][:, 0] <= cut_frame + 1e-4)
+            own = _select(own, own["co"][:, 0] <= cut_frame + _SAME_FRAME)
             while existing.modifiers:
                 existing.modifiers.remove(existing.modifiers[0])
-        write_keys(existing, _concatenate(kept, after))
+        at_cut = np.abs(frames - cut_frame) <= _SAME_FRAME
+        missing_cut = not np.any(np.abs(own["co"][:, 0] - cut_frame) <= _SAME_FRAME)
+        later = _select(incoming, (frames > cut_frame + _SAME_FRAME) | (at_cut & missing_cut))
+        # The kept keys' handles stay the user's, even automatic ones beside the new keys.
+        write_keys(existing, _concatenate(own, later), verbatim=len(own["co"]))
 
 
 def snapshot(action: bpy.types.Action, obj: bpy.types.Object) -> dict[tuple[str, int], dict]:

@@ -2,7 +2,8 @@
 
 import bpy
 
-from . import ghost, session
+from . import session
+from .ghost import ghost_of
 
 _handle = None
 
@@ -14,14 +15,14 @@ def _segments(context) -> list[tuple]:
     points = []
     for obj in context.visible_objects:
         state = obj.get(session.RESULT) if obj.type == "ARMATURE" else None
-        shadow = ghost.ghost_of(obj) if state else None
-        if shadow is None:
+        ghost = ghost_of(obj) if state else None
+        if ghost is None:
             continue
         for bone in obj.pose.bones:
-            twin = shadow.pose.bones.get(bone.name)
+            twin = ghost.pose.bones.get(bone.name)
             if twin is not None:
                 points.append(tuple(obj.matrix_world @ bone.head))
-                points.append(tuple(shadow.matrix_world @ twin.head))
+                points.append(tuple(ghost.matrix_world @ twin.head))
     return points
 
 

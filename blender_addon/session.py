@@ -200,7 +200,9 @@ def commit(plan: Plan, continuation: Continuation) -> Result:
         truth_rows = np.arange(1, plan.horizon + 1)
         truth_rows = truth_rows[clock.row_instants(cut, plan.horizon) <= plan.end_frame + 1e-6]
         if len(truth_rows):
-            ghost.ensure_ghost(obj, source, scene)
+            # After the result is assigned and before _measure changes frames: the
+            # ghost takes its untouched values from the armature now.
+            out.warnings.extend(ghost.ensure_ghost(obj, source, scene)[1])
             _measure(out, plan, truth_rows)
         else:
             ghost.remove_ghost(obj)

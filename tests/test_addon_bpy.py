@@ -6,7 +6,8 @@ import pytest
 bpy = pytest.importorskip("bpy")
 
 import blender_addon  # noqa: E402
-from blender_addon import actions, ghost, session  # noqa: E402
+from blender_addon import actions, session  # noqa: E402
+from blender_addon.ghost import GHOST_OF, ghost_of  # noqa: E402
 from motion_core import datasets  # noqa: E402
 from motion_core.root_motion import rows_to_absolute  # noqa: E402
 from motion_core.skeleton import H36M  # noqa: E402
@@ -73,21 +74,17 @@ def test_continue_motion_keeps_the_original_and_adds_a_ghost(scene, walking):
     )
     frames = actions.read_keys(curve)["co"][:, 0]
     assert set(range(CUT + 1, CUT + 26)) <= set(np.round(frames).astype(int))
-    shadow = ghost.ghost_of(obj)
-    assert (
-        shadow is not None
-        and shadow.name == "Walker_ghost"
-        and shadow["motion_ghost_of"] == "Walker"
-    )
-    assert shadow.animation_data.action == original and shadow.hide_select
+    ghost = ghost_of(obj)
+    assert ghost is not None and ghost.name == "Walker_ghost" and ghost[GHOST_OF] == obj
+    assert ghost.animation_data.action == original and ghost.hide_select
     # The ghost plays the truth: its bones are where the original action puts them.
-    truth_heads = world_heads(shadow, CUT + 10)
+    truth_heads = world_heads(ghost, CUT + 10)
     with session.playing(obj, original):
         np.testing.assert_allclose(world_heads(obj, CUT + 10), truth_heads, atol=1e-6)
     # Re-running replaces, it does not stack.
     assert run_operator(scene, "constant-velocity") == {"FINISHED"}
     assert len([a for a in bpy.data.actions if a.name.startswith("walk.continued")]) == 1
-    assert len([o for o in bpy.data.objects if o.get("motion_ghost_of") == "Walker"]) == 1
+    assert len([o for o in bpy.data.objects if o.get(GHOST_OF) == obj]) == 1
 
 
 def test_reported_error_is_the_mpjpe_of_the_two_actions(scene, walking):
@@ -95,12 +92,12 @@ def test_reported_error_is_the_mpjpe_of_the_two_actions(scene, walking):
     assert run_operator(scene, "constant-velocity") == {"FINISHED"}
     state = obj[session.RESULT]
     reported = np.array(state["error_scene"])
-    shadow = ghost.ghost_of(obj)
+    ghost = ghost_of(obj)
     root = obj.pose.bones[0].name
     independent = []
     for k in range(1, 26):
         heads = []
-        for armature in (obj, shadow):
+        for armature in (obj, ghost):
             scene.frame_set(CUT + k)
             root_matrix = np.array(armature.matrix_world @ armature.pose.bones[root].matrix)
             world = np.array(
@@ -120,7 +117,7 @@ def test_apply_writes_into_the_original_and_discard_restores(scene, walking):
     before = actions.snapshot(original, obj)
     assert run_operator(scene) == {"FINISHED"}
     assert bpy.ops.motion.discard_continuation() == {"FINISHED"}
-    assert obj.animation_data.action == original and ghost.ghost_of(obj) is None
+    assert obj.animation_data.action == original and ghost_of(obj) is None
     assert "walk.continued" not in bpy.data.actions and session.RESULT not in obj
     assert run_operator(scene, "constant-velocity") == {"FINISHED"}
     predicted_heads = world_heads(obj, CUT + 20)
@@ -196,7 +193,7 @@ def test_every_operator_is_undoable_and_headless_undo_is_checked_where_it_exists
     original = obj.animation_data.action
     run_operator(scene)
     bpy.ops.ed.undo()
-    assert obj.animation_data.action == original and ghost.ghost_of(obj) is None
+    assert obj.animation_data.action == original and ghost_of(obj) is None
 
 
 def test_a_cancelled_long_prediction_changes_nothing(scene, walking):
