@@ -17,12 +17,14 @@ way, and nowhere else on the add-on's path:
 * the seam is blended: the prediction is offset, per joint, towards the
   observed motion's own next row (its last angular velocity continued), and the
   offset fades out over ``blend_rows``;
-* the root is handled apart, as an absolute trajectory: its tilt comes from the
-  prediction, while its heading and ground-plane position either continue the
-  speed and turning rate observed over the last ``ROOT_HISTORY_SECONDS``
-  (``root="continue"``) or stay where they were at the cut (``"in_place"``).
-  Height follows the prediction, kept within the heights the history visited
-  (plus a margin), so a long prediction cannot sink the hips into the floor.
+* the root is handled apart, as an absolute trajectory: its heading and
+  ground-plane position either continue the speed and turning rate observed over
+  the last ``ROOT_HISTORY_SECONDS`` (``root="continue"``) or stay where they were
+  at the cut (``"in_place"``). Its tilt and height come from the prediction where
+  the model predicts the root (CHA), kept within the heights the history visited
+  plus a margin, so a long prediction cannot sink the hips into the floor; where
+  it does not (DGCN, the baselines) they stay as they were at the cut: repeating
+  H3.6M's last per-frame root delta would keep the body tipping over.
 
 Axes are the canonical frame's (Y up, facing +Z).
 """
@@ -187,18 +189,23 @@ def _turn_ground(xz: np.ndarray, yaw: np.ndarray) -> np.ndarray:
 
 
 def continue_root(
-    observed: tuple[np.ndarray, np.ndarray], predicted: tuple[np.ndarray, np.ndarray],
-    mode: str, recent_rows: int,
+    observed: tuple[np.ndarray, np.ndarray], predicted: tuple[np.ndarray, np.ndarray] | None,
+    mode: str, recent_rows: int, horizon: int | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The root trajectory after the cut: heading and ground position by ``mode`` (from
-    the last ``recent_rows`` observed rows), tilt and height from the prediction, the
-    height kept within what the history visited plus :data:`HEIGHT_MARGIN_MM`.
+    the last ``recent_rows`` observed rows); tilt and height from the prediction, the
+    height kept within what the history visited plus :data:`HEIGHT_MARGIN_MM`, or, for
+    a model that does not predict the root (``predicted`` None), as they were at the cut
+    for ``horizon`` rows.
 
     Trajectories are (positions (T, 3) mm, rotations (T, 3, 3)); returns (H, 3), (H, 3, 3).
     """
     if mode not in ROOT_MODES:
         raise ValueError(f"root motion must be one of {ROOT_MODES}, not {mode!r}")
     obs_positions, obs_rotations = observed
+    if predicted is None:
+        predicted = (np.repeat(obs_positions[-1:], horizon, 0),
+                     np.repeat(obs_rotations[-1:], horizon, 0))
     pred_positions, pred_rotations = predicted
     horizon = len(pred_positions)
     steps = np.arange(1, horizon + 1, dtype=np.float64)
@@ -327,14 +334,16 @@ def continue_motion_steps(
     predicted[:, joint_columns(held)] = rows[-1, joint_columns(held)]  # the take's own pose
     predicted = blend_seam(rows, predicted, blend_rows)
     observed_root = _global_root(history)
-    # The predicted rows continue the observed ones: integrate them from the cut.
-    pred_positions, pred_rotations = rows_to_trajectory(
-        np.concatenate([rows[-1:], predicted]), skeleton,
-        start_position=observed_root[0][-1], start_rotation=observed_root[1][-1],
-    )
+    predicted_root = None
+    if predictor.predicts_root:  # the predicted rows continue the observed ones
+        positions, rotations = rows_to_trajectory(
+            np.concatenate([rows[-1:], predicted]), skeleton,
+            start_position=observed_root[0][-1], start_rotation=observed_root[1][-1],
+        )
+        predicted_root = (positions[1:], rotations[1:])
     positions, rotations = continue_root(
-        observed_root, (pred_positions[1:], pred_rotations[1:]), root,
-        int(round(ROOT_HISTORY_SECONDS * rate_hz)),
+        observed_root, predicted_root, root, int(round(ROOT_HISTORY_SECONDS * rate_hz)),
+        horizon,
     )
     expmaps = predicted[:, 3:].reshape(len(predicted), -1, 3)
     expmaps[:, 0] = rotmat_to_expmap(rotations.swapaxes(-1, -2))

@@ -165,3 +165,26 @@ def test_sixty_seconds_stay_physical():
         assert np.all(np.isfinite(result.motion.expmaps))
         low, high = history.root_positions[:, 1].min(), history.root_positions[:, 1].max()
         assert low - 100.0 - 1e-6 <= heights.min() <= heights.max() <= high + 100.0 + 1e-6
+
+
+def test_a_model_that_does_not_predict_the_root_keeps_its_tilt_and_height():
+    """H3.6M codes the root as per-frame deltas: repeating the last one (what a DGCN pass
+    or zero-velocity does with columns it does not predict) would keep the body tipping."""
+    motion = walk_motion(H36M)
+    pitch = np.clip(np.arange(50) - 40, 0, None) * 0.02  # leaning forward faster and faster
+    root = Rotation.from_rotvec(np.stack([pitch, 0 * pitch, 0 * pitch], -1)).as_matrix()
+    expmaps = motion.expmaps[:50].copy()
+    expmaps[:, 0] = Rotation.from_matrix(root.swapaxes(-1, -2)).as_rotvec()  # data's form
+    positions = motion.root_positions[:50].copy()
+    positions[-10:, 1] -= np.arange(1, 11) * 5.0  # and sinking
+    history = CanonicalMotion(positions, expmaps)
+    for name in ("zero-velocity", "dgcn-h36m"):
+        predictor = runtime.load(name)
+        assert not predictor.predicts_root
+        got = continue_motion(history, predictor, 25).motion
+        tilt = geodesic_angle(
+            expmap_to_rotmat(got.expmaps[:, 0]), expmap_to_rotmat(expmaps[-1:, 0])
+        )
+        assert tilt.max() < 1e-9, name
+        np.testing.assert_allclose(got.root_positions[:, 1], positions[-1, 1])
+    assert runtime.load("cha-h36m").predicts_root

@@ -49,6 +49,10 @@ class Predictor:
     native_horizon: int | None = None  # rows one pass predicts; longer horizons chain passes
     rate_hz: float | None = None  # real rows per second of its training data; None: any rate
     stats: tuple[np.ndarray, np.ndarray] | None = None  # training (mean, std) of each column
+    # Whether the model predicts the root's six columns; where it does not, a pass
+    # repeats the last row's, which for H3.6M's per-frame deltas would keep the
+    # root turning and sinking at its last rate.
+    predicts_root: bool = False
 
     def _checked(self, observed: np.ndarray, horizon: int) -> np.ndarray:
         observed = np.asarray(observed)
@@ -127,7 +131,8 @@ def _cha_predictor(weights: Weights) -> Predictor:
         out[..., used] = predicted * std[used] + mean[used]
         return out
 
-    return _trained(weights, history, one_pass, native)
+    predicts_root = bool(np.isin(np.arange(6), used).all())
+    return _trained(weights, history, one_pass, native, predicts_root=predicts_root)
 
 
 def _dgcn_predictor(weights: Weights) -> Predictor:
