@@ -150,9 +150,11 @@ def prepare(
         binding = rig.bind(obj, get_skeleton(skeleton_name))
     except (mapping.MappingError, ValueError) as error:
         raise ContinuationError(str(error)) from None
-    # Sample only inside the take; repeat its first pose where history is short.
+    # Sample only inside the take; repeat its first pose where history is short. The
+    # take itself plays while it is read, not a previous result assigned in its place.
     instants = np.maximum(clock.history_instants(cut, count), start_frame)
-    history = rig.read_motion(obj, binding, instants, scene)
+    with playing(obj, source):
+        history = rig.read_motion(obj, binding, instants, scene)
     if not (np.all(np.isfinite(history.expmaps)) and np.all(np.isfinite(history.root_positions))):
         raise ContinuationError(
             f"{obj.name}'s pose has NaN or infinite values before the cut: fix those keys"
@@ -185,8 +187,9 @@ def commit(plan: Plan, continuation: Continuation) -> Result:
     previous = obj.animation_data.action
     made = []
     try:
-        keyed = rig.write_motion(obj, plan.binding, continuation.motion, cut, clock.rate_hz,
-                                 f"{source.name}{SUFFIX}.keys", scene)
+        with playing(obj, source):  # the pose at the cut is the take's
+            keyed = rig.write_motion(obj, plan.binding, continuation.motion, cut,
+                                     clock.rate_hz, f"{source.name}{SUFFIX}.keys", scene)
         made.append(keyed)
         continued = source.copy()
         made.append(continued)

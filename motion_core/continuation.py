@@ -47,7 +47,9 @@ from motion_core.rotations import expmap_make_continuous, expmap_to_rotmat, rotm
 from motion_core.skeleton import Skeleton, skeleton_for_width
 
 ROOT_MODES = ("continue", "in_place")
-ROOT_HISTORY_SECONDS = 0.5  # the window the root's speed and turn rate come from
+# The window the root's speed and turn rate come from: about two gait cycles, so the
+# pelvis's own sway from step to step (10-20 degrees of yaw) is not taken for a turn.
+ROOT_HISTORY_SECONDS = 2.0
 MAX_HORIZON_SECONDS = 60.0
 MAX_BLEND_SECONDS = 1.0
 HISTORY_SECONDS = 2.0  # what the add-on reads before the cut (CHA reads this much)
@@ -213,7 +215,7 @@ def continue_root(
     recent = slice(-max(2, recent_rows), None)
     if mode == "continue" and len(obs_positions) >= 2:
         yaws = np.unwrap(heading(obs_rotations[recent]))
-        turn_rate = (yaws[-1] - yaws[0]) / (len(yaws) - 1)
+        turn_rate = np.polyfit(np.arange(len(yaws)), yaws, 1)[0]  # the trend, not the sway
         # Each recent ground step seen in the heading frame it ended in, so a
         # turning walk keeps curving while its heading keeps turning.
         ground_steps = np.diff(obs_positions[recent][:, [0, 2]], axis=0)

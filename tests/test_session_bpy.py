@@ -165,3 +165,14 @@ def test_a_minute_keeps_the_hips_above_the_floor(scene):
     scene.frame_set(CUT)
     history_heights.append((obj.matrix_world @ obj.pose.bones["Hips"].head).z)
     assert min(heights) > 0.5 * max(history_heights)
+
+
+def test_a_later_cut_reads_the_take_not_the_previous_result(scene):
+    """Re-running at a later cut while the last result is assigned: the history and the
+    pose at the cut come from the user's take, so the result is what a first run gives."""
+    obj = walker()
+    session.continue_armature(obj, scene, settings("zero-velocity", cut=40))
+    again = session.continue_armature(obj, scene, settings("zero-velocity", cut=CUT))
+    session.discard_continuation(obj)
+    fresh = session.continue_armature(obj, scene, settings("zero-velocity", cut=CUT))
+    np.testing.assert_allclose(again.error_mm, fresh.error_mm, rtol=1e-6)
