@@ -22,7 +22,8 @@ def extra_weights_folders(context=None) -> list[Path]:
     return [Path(folder)] if folder and Path(folder).is_dir() else []
 
 
-_checked: dict[tuple[str, float], bool] = {}  # (path, mtime) -> loads cleanly
+# (path, mtime, size) -> why the file is left out of the menus, None where it loads
+_checked: dict[tuple[str, int, int], str | None] = {}
 # Blender needs dynamic enum items kept alive: one list per menu.
 _items: dict[str, list[tuple[str, str, str, int]]] = {"preferences": [], "scene": []}
 
@@ -35,23 +36,36 @@ FAMILIES = [
 ]
 
 
-def user_models(context=None) -> list[str]:
-    """Weights files in the extra folder that load (a damaged or foreign .npz is left out)."""
+def weights_in_folders(folders) -> tuple[list[str], dict[str, str]]:
+    """The weights files in ``folders`` that load (their names, for the menus) and why each
+    other ``.npz`` is left out (file name -> reason); each file version is read once."""
     from motion_core.runtime.weights import WeightsError, load_weights
 
-    names = []
-    for folder in extra_weights_folders(context):
+    names, refused = [], {}
+    for folder in folders:
         for path in sorted(folder.glob("*.npz")):
-            key = (str(path), path.stat().st_mtime)
+            try:
+                stat = path.stat()
+            except OSError as error:  # removed since the listing, or a broken link
+                refused[path.name] = f"cannot be read ({error.strerror})"
+                continue
+            key = (str(path), stat.st_mtime_ns, stat.st_size)
             if key not in _checked:
                 try:
                     load_weights(path)
-                    _checked[key] = True
-                except WeightsError:
-                    _checked[key] = False
-            if _checked[key]:
+                    _checked[key] = None
+                except WeightsError as error:
+                    _checked[key] = error.problem
+            if _checked[key] is None:
                 names.append(path.stem)
-    return names
+            else:
+                refused[path.name] = _checked[key]
+    return names, refused
+
+
+def user_models(context=None) -> list[str]:
+    """Weights files in the extra folder that load (a damaged or foreign .npz is left out)."""
+    return weights_in_folders(extra_weights_folders(context))[0]
 
 
 def _all_models(context, first: str) -> list[tuple[str, str, str, int]]:
@@ -94,6 +108,8 @@ class MotionPreferences(bpy.types.AddonPreferences):
         layout = self.layout
         layout.prop(self, "default_model")
         layout.prop(self, "weights_folder")
+        for file_name, reason in weights_in_folders(extra_weights_folders(context))[1].items():
+            layout.label(text=f"{file_name} is left out: {reason}", icon="ERROR")
         layout.label(text=f"Runtime: numpy {np.__version__} (torch-free)", icon="INFO")
 
 

@@ -330,8 +330,11 @@ def continue_motion_steps(
     rows = absolute_to_rows(continuous, skeleton)  # the data set's own root coding
     model_rows = rows.copy()
     model_rows[:, 6:] = for_model[:, 6:]
-    for predicted in predictor.passes(model_rows, horizon):
-        yield len(predicted) / horizon
+    try:
+        for predicted in predictor.passes(model_rows, horizon):
+            yield len(predicted) / horizon
+    except runtime.WeightsError as error:  # a model whose weights predict NaN
+        raise ContinuationError(f"cannot use the weights file: {error}") from None
     predicted = np.asarray(predicted, dtype=np.float64)
     predicted[:, joint_columns(held)] = rows[-1, joint_columns(held)]  # the take's own pose
     predicted = blend_seam(rows, predicted, blend_rows)

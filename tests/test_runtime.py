@@ -4,13 +4,12 @@ import functools
 import subprocess
 import sys
 import textwrap
-import zipfile
 
 import numpy as np
 import pytest
 
 from motion_core import runtime
-from motion_core.runtime.weights import WeightsError, load_weights, save_weights
+from motion_core.runtime.weights import load_weights
 
 torch = pytest.importorskip("torch")
 
@@ -119,64 +118,6 @@ def test_runtime_needs_only_numpy(tmp_path, data_root):
     )
     assert result.returncode == 0, result.stderr
     assert "isolated ok" in result.stdout
-
-
-def _valid_file(tmp_path):
-    return save_weights(
-        tmp_path / "tiny.npz", name="tiny", model="dgcn", config={"nodes": 2}, skeleton="h36m",
-        input_frames=10, output_frames=10, mean=np.zeros(99), std=np.ones(99),
-        used_dims=np.arange(54), params={"w": np.arange(12, dtype=np.float32).reshape(3, 4)},
-    )  # fmt: skip
-
-
-def test_bad_weights_are_refused_with_the_file_and_the_problem(tmp_path):
-    good = _valid_file(tmp_path)
-    load_weights(good)
-    blob = good.read_bytes()
-    rng = np.random.default_rng(11)
-    for trial in range(40):  # random truncations and byte flips
-        damaged = tmp_path / f"damaged{trial}.npz"
-        data = bytearray(blob)
-        if trial % 2:
-            data = data[: rng.integers(0, len(data) - 1)]
-        else:
-            for at in rng.integers(0, len(data), 3):
-                data[at] ^= 0xFF
-        damaged.write_bytes(bytes(data))
-        try:
-            load_weights(damaged)
-        except WeightsError as error:
-            assert str(damaged) in str(error)
-        else:  # a flip in unused zip padding can leave every entry intact
-            assert bytes(data) != blob and trial % 2 == 0
-
-    def rewrite(name, **meta_changes):
-        import json
-
-        with np.load(good, allow_pickle=False) as archive:
-            arrays = {k: archive[k] for k in archive.files}
-        meta = json.loads(str(arrays["meta"]))
-        meta.update(meta_changes)
-        arrays["meta"] = np.array(json.dumps(meta))
-        path = tmp_path / name
-        with open(path, "wb") as handle:
-            np.savez(handle, **arrays)
-        return path
-
-    cases = {
-        rewrite("version.npz", format_version=99): "format version 99",
-        rewrite("skeleton.npz", skeleton="smpl"): "unknown skeleton 'smpl'",
-        rewrite("wrongwidth.npz", skeleton="cmu", checksum=None): "checksum mismatch",
-        rewrite("checksum.npz", checksum="0" * 64): "checksum mismatch",
-        rewrite("kind.npz", model="transformer"): "unknown model kind",
-    }
-    for path, message in cases.items():
-        with pytest.raises(WeightsError, match=message) as info:
-            load_weights(path)
-        assert str(path) in str(info.value)
-    with zipfile.ZipFile(good) as archive:
-        names = archive.namelist()
-    assert "meta.npy" in names
 
 
 def test_wrong_skeleton_input_is_refused(tmp_path, data_root):

@@ -113,8 +113,20 @@ def _baseline(name: str) -> Predictor:
 
 
 def _trained(weights: Weights, history: int, one_pass, native: int, **extra) -> Predictor:
+    def finite_pass(rows: np.ndarray, count: int) -> np.ndarray:
+        # Finite rows in, so a NaN out is the weights' doing (finite but extreme
+        # parameters can overflow): name the file, not the take.
+        predicted = one_pass(rows, count)
+        if not np.all(np.isfinite(predicted)):
+            raise WeightsError(
+                weights.path or weights.name,
+                "its model predicts NaN or infinite values from finite frames: its "
+                "parameters are unusable (retrain it, or export the checkpoint again)",
+            )
+        return predicted
+
     return Predictor(
-        weights.name, history, (weights.skeleton,), one_pass, native_horizon=native,
+        weights.name, history, (weights.skeleton,), finite_pass, native_horizon=native,
         rate_hz=ROW_RATE_HZ[weights.skeleton], stats=(weights.mean, weights.std), **extra,
     )
 
