@@ -1,66 +1,48 @@
-"""Which rig bone stands for which canonical joint: presets, auto-detection, storage.
+"""Which rig bone stands for which canonical joint: detection, storage on the armature, presets.
 
 A mapping is a dict ``{canonical joint name: bone name}`` for one skeleton
 (``"h36m"`` or ``"cmu"``); joints it leaves out have no bone (see
 :mod:`motion_core.retarget` for how they are filled).
 
-Presets name the bones of common conventions: ``canonical`` (the skeleton's
-own joint names, which for CMU are the names of the widely used CMU BVH
-conversion that Blender's BVH importer keeps), ``mixamo`` and ``rigify``
-(deform bones, ``DEF-...``). Detection compares names through
-:func:`name_key`, which drops namespaces (``mixamorig:``, ``mixamorig1:``,
-``Armature|``) and a leading ``DEF`` token, ignores case and separators, and
-reads the side from any of ``Left``/``Right``/``L``/``R`` as a word (``LeftArm``,
-``L_Wrist``, ``LThumb``, ``thigh.L``, ``upleg_l``, ``Bip01 L Thigh``), so every
-preset also matches those spellings.
+:func:`detect_mapping` reads an armature's bones (names, parents, rest heads and
+tails in armature space, and the orientation of the object that uses the
+armature) into :mod:`motion_core.humanoid`, which maps any humanoid rig from
+its names and its structure together and says, per joint, how sure it is:
+``names+structure``, ``structure``, ``names`` or ``guess``.
 
-The mapping lives on the armature data-block as custom properties
-(``armature["motion_mapping"][skeleton] = {joint: bone}``), so it is saved
-with the file and can be edited (:func:`set_joint_bone`); :func:`mapping_for`
-uses the stored one, or detects and stores one, and validates it.
+The mapping lives on the armature data-block as custom properties, saved with
+the file: ``armature["motion_mapping"][skeleton] = {joint: bone}`` and, beside
+it, ``armature["motion_mapping_confidence"][skeleton] = {"joints": {joint:
+level}, "notes": [...]}``. :func:`mapping_for` uses the stored mapping, or
+detects and stores one, and validates it; :func:`set_joint_bone` edits one
+joint (its level becomes ``set by hand``).
 
-Only Python's standard library is used: the functions take any mapping-like
-ID block (``bpy.types.Armature``) or plain dict.
+Presets name the bones of common conventions: ``canonical`` (the skeleton's own
+joint names, which for CMU are the names of the widely used CMU BVH conversion
+that Blender's BVH importer keeps), ``mixamo`` and ``rigify`` (deform bones,
+``DEF-...``). :mod:`sample_rigs` names its generated rigs with them;
+:func:`preset_mapping` applies one to a rig whose bones carry those names in any
+spelling (:func:`motion_core.humanoid.name_key`).
 """
 
 from __future__ import annotations
 
-import re
 from collections.abc import Iterable, Mapping, MutableMapping
-from dataclasses import dataclass
 
+import bpy
+import numpy as np
+
+from motion_core import humanoid
+from motion_core.humanoid import REQUIRED_JOINTS, JointMapping, NotHumanoidError, RigBones
 from motion_core.skeleton import Skeleton, get_skeleton
 
 PROPERTY = "motion_mapping"
-_SIDES = {"l": "left", "left": "left", "r": "right", "right": "right"}
-_DROPPED_PREFIXES = {"def"}
-_TOKEN = re.compile(r"[A-Z]+(?=[A-Z][a-z])|[A-Z]?[a-z]+|[A-Z]+|\d+")
+CONFIDENCE = "motion_mapping_confidence"
+USER = "set by hand"  # the level of a joint the user (or a preset) mapped
 
 
 class MappingError(ValueError):
     """A bone mapping that cannot drive the conversion; the message says what to fix."""
-
-
-def name_key(bone_name: str) -> tuple[str, str]:
-    """A bone name -> (side, core) for matching: ``"mixamorig1:LeftUpLeg"``,
-    ``"upleg.L"`` and ``"Left_Up_Leg"`` all give ``("left", "upleg")``."""
-    name = re.split(r"[:|]", bone_name)[-1]
-    tokens = [t for chunk in re.split(r"[\s._\-]+", name) for t in _TOKEN.findall(chunk)]
-    if tokens and tokens[0].lower() in _DROPPED_PREFIXES and len(tokens) > 1:
-        tokens = tokens[1:]
-    side = ""
-    for i, token in enumerate(tokens):
-        if token.lower() in _SIDES:
-            side = _SIDES[token.lower()]
-            del tokens[i]
-            break
-    else:  # all-lowercase run-together names: "leftupleg"
-        first = tokens[0].lower() if tokens else ""
-        for word in ("left", "right"):
-            if first.startswith(word) and len(first) > len(word):
-                side, tokens = word, [first[len(word) :], *tokens[1:]]
-                break
-    return side, "".join(t.lower() for t in tokens)
 
 
 # ---- presets ---------------------------------------------------------------------
@@ -140,50 +122,110 @@ PRESETS: dict[str, dict[str, dict[str, str | None]]] = {
     "cmu": _presets(get_skeleton("cmu"), _CMU_CENTRE, _CMU_LEFT),
 }
 
-# Joints without which the conversion means little: the spine, head and limbs.
-REQUIRED_JOINTS = {
-    "h36m": ("Hips", "Spine1", "Neck", "Head", "LeftUpLeg", "LeftLeg", "LeftFoot", "RightUpLeg",
-             "RightLeg", "RightFoot", "LeftArm", "LeftForeArm", "LeftHand", "RightArm",
-             "RightForeArm", "RightHand"),
-    "cmu": ("Hips", "Spine1", "Neck1", "Head", "LeftUpLeg", "LeftLeg", "LeftFoot", "RightUpLeg",
-            "RightLeg", "RightFoot", "LeftArm", "LeftForeArm", "LeftHand", "RightArm",
-            "RightForeArm", "RightHand"),
-}  # fmt: skip
+# ---- detection ---------------------------------------------------------------------
+def _owner(armature: bpy.types.Armature) -> bpy.types.Object | None:
+    """The one object that uses ``armature``, if exactly one does."""
+    users = [obj for obj in bpy.data.objects if obj.data == armature]
+    return users[0] if len(users) == 1 else None
 
 
-# ---- detection and validation ----------------------------------------------------
-@dataclass(frozen=True)
-class DetectedMapping:
-    joints: dict[str, str]  # canonical joint -> bone
-    preset: str  # the preset whose names matched best
+def rig_bones(armature: bpy.types.Armature, world: np.ndarray | None = None) -> RigBones:
+    """An armature's bones for :func:`motion_core.humanoid.detect_humanoid`. ``world``
+    (4, 4): the object's world matrix, which gives the world's up and Blender's usual
+    facing (-Y) in armature space; by default the matrix of the one object using
+    ``armature`` (the identity when several or none do)."""
+    if world is None:
+        owner = _owner(armature)
+        world = np.eye(4) if owner is None else np.array(owner.matrix_world)
+    bones = armature.bones
+    names = tuple(bone.name for bone in bones)
+    index = {name: i for i, name in enumerate(names)}
+    parents = np.array([index[b.parent.name] if b.parent else -1 for b in bones], dtype=int)
+    ends = {}
+    for attribute in ("head_local", "tail_local"):
+        buffer = np.empty(3 * len(bones), dtype=np.float32)
+        bones.foreach_get(attribute, buffer)
+        ends[attribute] = buffer.reshape(-1, 3).astype(np.float64)
+    to_armature = np.linalg.inv(np.asarray(world, dtype=np.float64)[:3, :3])
+    return RigBones(
+        names, parents, ends["head_local"], ends["tail_local"],
+        up=to_armature @ (0.0, 0.0, 1.0), forward=to_armature @ (0.0, -1.0, 0.0),
+    )
 
 
-def detect_mapping(
-    bone_names: Iterable[str], skeleton: str, presets: Iterable[str] | None = None
-) -> DetectedMapping:
-    """The preset (of ``presets``, default all) that matches most of ``bone_names``
-    (required joints first) and the mapping it gives. A bone whose name equals the
-    preset's exactly wins a tie."""
-    bone_names = list(bone_names)
+# Detections by the bones' data: the panel redraws often and asks each time.
+_DETECTED: dict[tuple, humanoid.Humanoid | NotHumanoidError] = {}
+
+
+def detect_humanoid(armature: bpy.types.Armature) -> humanoid.Humanoid:
+    """The humanoid roles of ``armature``'s bones; raises :class:`MappingError` (saying
+    why) for a rig that is not a humanoid."""
+    bones = rig_bones(armature)
+    key = (bones.names, *(a.tobytes() for a in (bones.parents, bones.heads, bones.tails,
+                                                bones.up, bones.forward)))
+    if key not in _DETECTED:
+        if len(_DETECTED) >= 16:
+            del _DETECTED[next(iter(_DETECTED))]
+        try:
+            _DETECTED[key] = humanoid.detect_humanoid(bones)
+        except NotHumanoidError as error:
+            _DETECTED[key] = error
+    found = _DETECTED[key]
+    if isinstance(found, NotHumanoidError):
+        raise MappingError(
+            f"cannot map the bones of {armature.name}: {found}. Map its joints by hand "
+            "(Bone Mapping in the Motion panel)"
+        )
+    return found
+
+
+def detect_mapping(armature: bpy.types.Armature, skeleton: str) -> JointMapping:
+    """The detected mapping of ``armature`` for ``skeleton``, each joint with its level
+    (nothing is stored); raises :class:`MappingError` for a rig that is not a humanoid."""
+    return detect_humanoid(armature).joints(skeleton)
+
+
+def skeleton_for(armature: bpy.types.Armature) -> str:
+    """The skeleton to use for ``armature``: one with a stored, complete mapping (the
+    more joints, the better), else the one its detected mapping covers best (the share
+    of the skeleton's joints with a bone, then the number of bones used)."""
+    stored = {}
+    for name in sorted(PRESETS):
+        joints = stored_mapping(armature, name)
+        if joints is not None and not missing_required(joints, name):
+            stored[name] = len(joints)
+    if stored:
+        return max(stored, key=stored.get)
+    found = detect_humanoid(armature)
+
+    def coverage(name):
+        joints = found.joints(name).joints
+        return len(joints) / get_skeleton(name).num_joints, len(joints)
+
+    return max(sorted(PRESETS), key=coverage)
+
+
+def preset_mapping(bone_names: Iterable[str], skeleton: str, preset: str) -> dict[str, str]:
+    """The joints of ``preset`` (a name in :data:`PRESETS`) whose bones ``bone_names``
+    has in any spelling; a bone whose name equals the preset's exactly wins."""
+    if preset not in PRESETS[skeleton]:
+        raise MappingError(
+            f"no mapping preset {preset!r} for {skeleton}; use one of "
+            f"{', '.join(sorted(PRESETS[skeleton]))}"
+        )
     by_key: dict[tuple[str, str], list[str]] = {}
     for bone in bone_names:
-        by_key.setdefault(name_key(bone), []).append(bone)
-    best, best_score = DetectedMapping({}, ""), (-1, -1)
-    for preset_name, preset in PRESETS[skeleton].items():
-        if presets is not None and preset_name not in presets:
-            continue
-        joints = {}
-        for joint, preset_bone in preset.items():
-            candidates = by_key.get(name_key(preset_bone), []) if preset_bone else []
-            if candidates:
-                exact = [b for b in candidates if re.split(r"[:|]", b)[-1] == preset_bone]
-                joints[joint] = (exact or candidates)[0]
-        score = (sum(j in joints for j in REQUIRED_JOINTS[skeleton]), len(joints))
-        if score > best_score:
-            best, best_score = DetectedMapping(joints, preset_name), score
-    return best
+        by_key.setdefault(humanoid.name_key(bone), []).append(bone)
+    joints = {}
+    for joint, preset_bone in PRESETS[skeleton][preset].items():
+        candidates = by_key.get(humanoid.name_key(preset_bone), []) if preset_bone else []
+        if candidates:
+            exact = [b for b in candidates if b.split(":")[-1].split("|")[-1] == preset_bone]
+            joints[joint] = (exact or candidates)[0]
+    return joints
 
 
+# ---- validation ---------------------------------------------------------------------
 def missing_required(joints: Mapping[str, str], skeleton: str) -> list[str]:
     return [j for j in REQUIRED_JOINTS[skeleton] if not joints.get(j)]
 
@@ -210,8 +252,8 @@ def validate_mapping(joints: Mapping[str, str], skeleton: str, bone_names: Itera
         )
     if problems:
         raise MappingError(
-            "bone mapping: " + "; ".join(problems) + ". Set the bones in the armature's mapping "
-            f"(custom property {PROPERTY!r}) or rename them."
+            "bone mapping: " + "; ".join(problems) + ". Set the bones in the Motion panel's "
+            f"Bone Mapping (stored in the armature's custom property {PROPERTY!r})."
         )
 
 
@@ -224,35 +266,64 @@ def stored_mapping(armature: Mapping, skeleton: str) -> dict[str, str] | None:
     return {joint: str(bone) for joint, bone in dict(store[skeleton]).items() if bone}
 
 
-def store_mapping(armature: MutableMapping, skeleton: str, joints: Mapping[str, str]) -> None:
-    """Save ``joints`` on ``armature`` for ``skeleton``, replacing what was there."""
-    store = dict(armature.get(PROPERTY, {}))
-    store = {name: dict(value) for name, value in store.items()}
-    store[skeleton] = {joint: bone for joint, bone in joints.items() if bone}
-    armature[PROPERTY] = store
+def stored_confidence(armature: Mapping, skeleton: str) -> tuple[dict[str, str], list[str]]:
+    """The levels ({joint: level}) and detection notes saved beside the mapping."""
+    saved = armature.get(CONFIDENCE, {}).get(skeleton, {})
+    return {j: str(level) for j, level in dict(saved.get("joints", {})).items()}, [
+        str(note) for note in saved.get("notes", [])
+    ]
 
 
-def set_joint_bone(armature: MutableMapping, skeleton: str, joint: str, bone: str | None) -> None:
-    """Edit one entry of the stored mapping (``None`` or ``""`` unmaps the joint)."""
+def store_mapping(
+    armature: MutableMapping,
+    skeleton: str,
+    joints: Mapping[str, str],
+    levels: Mapping[str, str] | None = None,
+    notes: Iterable[str] = (),
+) -> None:
+    """Save ``joints`` on ``armature`` for ``skeleton``, replacing what was there, with
+    each joint's level (default :data:`USER`) and the detection's notes."""
+    joints = {joint: bone for joint, bone in joints.items() if bone}
+    levels = {joint: (levels or {}).get(joint, USER) for joint in joints}
+    for name, value in ((PROPERTY, joints), (CONFIDENCE, {"joints": levels, "notes": list(notes)})):
+        store = armature.get(name, {})
+        store = store.to_dict() if hasattr(store, "to_dict") else dict(store)  # ID properties
+        store[skeleton] = value
+        armature[name] = store
+
+
+def set_joint_bone(
+    armature: bpy.types.Armature, skeleton: str, joint: str, bone: str | None
+) -> None:
+    """Edit one joint of the stored mapping (``None`` or ``""`` unmaps it); with no
+    stored mapping yet, the detected one (if any) is the one edited."""
     if joint not in get_skeleton(skeleton).joint_names:
         raise MappingError(f"{joint!r} is not a {skeleton} joint")
-    joints = stored_mapping(armature, skeleton) or {}
+    joints = stored_mapping(armature, skeleton)
+    levels, notes = stored_confidence(armature, skeleton)
+    if joints is None:
+        try:
+            detected = detect_mapping(armature, skeleton)
+            joints, levels, notes = dict(detected.joints), dict(detected.levels), detected.notes
+        except MappingError:
+            joints, levels, notes = {}, {}, []
     if bone:
-        joints[joint] = bone
+        joints[joint], levels[joint] = bone, USER
     else:
         joints.pop(joint, None)
-    store_mapping(armature, skeleton, joints)
+    store_mapping(armature, skeleton, joints, levels, notes)
 
 
 def mapping_for(armature, skeleton: str, bone_names: Iterable[str] | None = None) -> dict[str, str]:
     """The stored mapping of ``armature`` for ``skeleton``, or a detected one (then
-    stored), validated against its bones. Bone names default to ``armature.bones``."""
+    stored with its levels), validated against its bones. Bone names default to
+    ``armature.bones``."""
     bone_names = [b.name for b in armature.bones] if bone_names is None else list(bone_names)
     joints = stored_mapping(armature, skeleton)
     if joints is None:
-        joints = detect_mapping(bone_names, skeleton).joints
-        validate_mapping(joints, skeleton, bone_names)
-        store_mapping(armature, skeleton, joints)
-        return joints
+        detected = detect_mapping(armature, skeleton)
+        validate_mapping(detected.joints, skeleton, bone_names)
+        store_mapping(armature, skeleton, detected.joints, detected.levels, detected.notes)
+        return dict(detected.joints)
     validate_mapping(joints, skeleton, bone_names)
     return joints

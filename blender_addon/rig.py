@@ -90,7 +90,8 @@ class RigLayout:
         return cls(names, parents, rest)
 
 
-def _check_armature(obj) -> None:
+def check_armature(obj) -> None:
+    """Refuse what no conversion can use: not an armature, a zero, mirrored or uneven scale."""
     if obj is None or obj.type != "ARMATURE":
         raise ValueError("select an armature object (the character's skeleton)")
     world = np.array(obj.matrix_world)[:3, :3]
@@ -120,7 +121,7 @@ def bind(
 ) -> RigBinding:
     """Bind an armature object to ``skeleton``. ``joints`` {canonical joint: bone}
     defaults to the mapping stored on the armature, or a detected one."""
-    _check_armature(obj)
+    check_armature(obj)
     layout = RigLayout.of(obj)
     if joints is None:
         joints = mapping_for(obj.data, skeleton.name, layout.names)
@@ -211,7 +212,7 @@ def write_motion(
     Returns the action, not assigned (:func:`blender_addon.actions.assign`). Keys sit at
     every whole frame from the cut to the time of the last row.
     """
-    _check_armature(obj)
+    check_armature(obj)
     if len(motion) < 2:
         raise ValueError("write_motion needs the cut's frame and at least one frame after it")
     if not (np.all(np.isfinite(motion.expmaps)) and np.all(np.isfinite(motion.root_positions))):

@@ -32,7 +32,7 @@ from motion_core.continuation import (
     run_steps,
 )
 from motion_core.retarget import CanonicalMotion, RigBinding
-from motion_core.skeleton import SKELETONS, get_skeleton
+from motion_core.skeleton import get_skeleton
 from motion_core.timing import ModelClock
 
 from . import actions, ghost, mapping, preferences, rig
@@ -47,6 +47,7 @@ class Result:
     skeleton: str
     cut_frame: int
     frames: np.ndarray  # scene frames keyed after the cut
+    method: str  # what made the motion, in words
     error_seconds: np.ndarray | None = None  # time after the cut of each error sample
     error_mm: np.ndarray | None = None  # canonical mm, per row of the model after the cut
     error_scene: np.ndarray | None = None  # the same in scene units
@@ -58,20 +59,14 @@ class Result:
 
 
 def choose_skeleton(obj: bpy.types.Object, wanted: str = "AUTO") -> str:
-    """The skeleton the armature's bones map to: a stored mapping wins, then the
-    skeleton whose required joints all match, with the most bones matched."""
+    """The skeleton the armature's bones map to (:func:`mapping.skeleton_for`: a stored,
+    complete mapping wins, else the skeleton the detected mapping covers best)."""
     if wanted != "AUTO":
         return wanted
-    names = [b.name for b in obj.data.bones]
-    best, best_score = None, (-1, -1)
-    for name in SKELETONS:
-        stored = mapping.stored_mapping(obj.data, name)
-        joints = stored if stored is not None else mapping.detect_mapping(names, name).joints
-        complete = not mapping.missing_required(joints, name)
-        score = (2 * (stored is not None) + complete, len(joints))
-        if score > best_score:
-            best, best_score = name, score
-    return best
+    try:
+        return mapping.skeleton_for(obj.data)
+    except mapping.MappingError as error:
+        raise ContinuationError(str(error)) from None
 
 
 def _source_action(obj: bpy.types.Object) -> bpy.types.Action:
@@ -119,6 +114,10 @@ def prepare(
     """Check the input and read the history; raises :class:`ContinuationError`."""
     if obj is None or obj.type != "ARMATURE":
         raise ContinuationError("select an armature (the character's skeleton) to continue")
+    try:
+        rig.check_armature(obj)
+    except ValueError as error:
+        raise ContinuationError(str(error)) from None
     source = _source_action(obj)
     start_frame, end_frame = _take_range(obj, source)
     cut = settings.cut_frame
@@ -170,6 +169,7 @@ def predict_steps(plan: Plan):
         plan.history, plan.predictor, plan.horizon,
         blend_rows=int(round(plan.settings.blend_seconds * plan.clock.rate_hz)),
         root=plan.settings.root_motion, rate_hz=plan.clock.rate_hz,
+        long_method=plan.settings.long_method,
     )
 
 
@@ -199,7 +199,8 @@ def commit(plan: Plan, continuation: Continuation) -> Result:
         actions.assign(obj, continued)
         keys = clock.key_frames(cut, plan.horizon)
         out = Result(continued, continuation.model, plan.binding.skeleton.name, cut,
-                     keys[keys > cut], warnings=[*plan.warnings, *continuation.warnings])
+                     keys[keys > cut], continuation.method,
+                     warnings=[*plan.warnings, *continuation.warnings])
         truth_rows = np.arange(1, plan.horizon + 1)
         truth_rows = truth_rows[clock.row_instants(cut, plan.horizon) <= plan.end_frame + 1e-6]
         if len(truth_rows):
@@ -223,6 +224,7 @@ def commit(plan: Plan, continuation: Continuation) -> Result:
     source.use_fake_user = True  # kept in the file while the result is assigned
     obj[RESULT] = {
         "action": continued.name, "original": source.name, "model": out.model,
+        "method": out.method,
         "skeleton": out.skeleton, "cut_frame": int(cut),
         "error_seconds": [] if out.error_seconds is None else out.error_seconds.tolist(),
         "error_mm": [] if out.error_mm is None else out.error_mm.tolist(),

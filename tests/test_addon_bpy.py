@@ -6,7 +6,7 @@ import pytest
 bpy = pytest.importorskip("bpy")
 
 import blender_addon  # noqa: E402
-from blender_addon import actions, session  # noqa: E402
+from blender_addon import actions, mapping, session  # noqa: E402
 from blender_addon.ghost import GHOST_OF, ghost_of  # noqa: E402
 from motion_core import datasets  # noqa: E402
 from motion_core.root_motion import rows_to_absolute  # noqa: E402
@@ -155,7 +155,8 @@ def test_bad_input_is_refused_and_changes_nothing(scene, walking, tmp_path, prob
     elif problem == "no animation":
         obj.animation_data.action = None
         expected = "no animation"
-    elif problem == "unmapped":
+    elif problem == "unmapped":  # the stored mapping names a bone renamed since
+        mapping.mapping_for(obj.data, "h36m")
         obj.data.bones["LeftHand"].name = "Paw"
         expected = "LeftHand"
     elif problem == "nan keys":

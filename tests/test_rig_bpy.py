@@ -244,9 +244,8 @@ def test_bvh_import_is_detected_read_and_written_back(takes, scene, tmp_path):
     obj = bpy.context.view_layer.objects.active
     assert scene.render.fps / scene.render.fps_base == pytest.approx(25)
     assert {pb.rotation_mode for pb in obj.pose.bones} == {"ZYX"}
-    detected = mapping.detect_mapping([b.name for b in obj.data.bones], "cmu")
-    assert detected.preset == "canonical"
-    assert set(detected.joints) == {j for j in CMU.joint_names if not j.endswith("_end")}
+    detected = mapping.detect_mapping(obj.data, "cmu")
+    assert detected.joints == {j: j for j in CMU.joint_names if not j.endswith("_end")}
 
     binding = rig.bind(obj, CMU)
     keys = np.arange(1, FRAMES + 1)
@@ -267,8 +266,7 @@ def test_bvh_import_is_detected_read_and_written_back(takes, scene, tmp_path):
 def test_named_rigs_are_detected_and_exact(takes, names, prefix):
     frames = takes["h36m"][:20]
     obj = build_rig(H36M, names=names, prefix=prefix, rest="t")
-    detected = mapping.detect_mapping([b.name for b in obj.data.bones], "h36m")
-    assert detected.preset == names
+    detected = mapping.detect_mapping(obj.data, "h36m")
     expected = {j: prefix + b for j, b in mapping.PRESETS["h36m"][names].items() if b}
     assert detected.joints == expected
     key_take(obj, frames)
@@ -288,9 +286,12 @@ def respelled(name: str) -> str:
 
 @pytest.mark.parametrize("skeleton", [H36M, CMU], ids=["h36m", "cmu"])
 def test_detection_reads_other_spellings(skeleton):
+    obj = build_rig(skeleton)
     names = {joint: "Armature|" + respelled(joint) for joint in skeleton.joint_names}
-    detected = mapping.detect_mapping(list(names.values())[::-1], skeleton.name)
-    assert detected.joints == names
+    for bone in obj.data.bones:
+        bone.name = names[bone.name]
+    assert mapping.detect_mapping(obj.data, skeleton.name).joints == names
+    assert mapping.preset_mapping(names.values(), skeleton.name, "canonical") == names
 
 
 def test_mapping_is_stored_on_the_armature_editable_and_validated():
@@ -311,9 +312,9 @@ def test_mapping_is_stored_on_the_armature_editable_and_validated():
     mapping.set_joint_bone(obj.data, "h36m", "LeftForeArm", "mixamorig:Forearm")
     with pytest.raises(mapping.MappingError, match="no bones named mixamorig:Forearm"):
         rig.bind(obj, H36M)
-    armless = [n for n in joints.values() if "Arm" not in n and "Hand" not in n]
+    armless = {j: b for j, b in joints.items() if "Arm" not in b and "Hand" not in b}
     with pytest.raises(mapping.MappingError, match="LeftArm, LeftForeArm, LeftHand, RightArm"):
-        mapping.validate_mapping(mapping.detect_mapping(armless, "h36m").joints, "h36m", armless)
+        mapping.validate_mapping(armless, "h36m", armless.values())
 
 
 # ---- bones outside the mapping, joints without bones, the user's action ---------------
