@@ -3,6 +3,7 @@
 import bpy
 
 from motion_core.continuation import (
+    LONG_METHODS,
     MAX_BLEND_SECONDS,
     MAX_HORIZON_SECONDS,
     ContinuationSettings,
@@ -39,6 +40,12 @@ class MotionSettings(bpy.types.PropertyGroup):
         name="Seam blend", default=0.12, min=0.0, max=MAX_BLEND_SECONDS, unit="TIME_ABSOLUTE",
         description="How long the prediction eases in from the observed motion",
     )
+    long_method: bpy.props.EnumProperty(
+        name="Past 1 s", items=[(key, key.replace("-", " ").capitalize(), text)
+                                for key, text in LONG_METHODS.items()],
+        default="history-if-periodic",
+        description="How a continuation goes on past the model's first second",
+    )
     pad_history: bpy.props.BoolProperty(
         name="Pad short history", default=False,
         description="When the take is shorter than the model needs, repeat its first pose (warns)",
@@ -62,7 +69,7 @@ class MotionSettings(bpy.types.PropertyGroup):
             model=self.model, cut_frame=self.cut(scene),
             horizon_seconds=self.horizon_seconds(scene), root_motion=self.root_motion,
             blend_seconds=self.blend_seconds, skeleton=self.skeleton,
-            pad_history=self.pad_history,
+            pad_history=self.pad_history, long_method=self.long_method,
         )
 
 

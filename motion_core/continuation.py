@@ -40,9 +40,15 @@ import numpy as np
 from motion_core import runtime
 from motion_core.baselines import constant_velocity
 from motion_core.datasets import ROW_RATE_HZ
+from motion_core.history_match import (
+    HANDOVER_S,
+    hand_over_to_history,
+    is_periodic,
+    min_history_rows,
+)
 from motion_core.kinematics import forward_kinematics
 from motion_core.retarget import CanonicalMotion
-from motion_core.root_motion import absolute_to_rows, rows_to_trajectory
+from motion_core.root_motion import absolute_to_rows, heading, rows_to_trajectory, yaw_matrix
 from motion_core.rotations import expmap_make_continuous, expmap_to_rotmat, rotmat_to_expmap
 from motion_core.skeleton import Skeleton, skeleton_for_width
 
@@ -60,6 +66,12 @@ HISTORY_SECONDS = 2.0  # what the add-on reads before the cut (CHA reads this mu
 HOLD_Z = 8.0
 WARN_Z = 4.0
 HEIGHT_MARGIN_MM = 100.0
+# How continuations past the model's first second go on (benchmarks/long_horizon.py
+# measures them; motion_core.history_match has the figures behind the default).
+LONG_METHODS = {
+    "history-if-periodic": "the model's first second, then the take's own cycle where it repeats",
+    "model": "the model alone, pass after pass",
+}
 
 
 class ContinuationError(ValueError):
@@ -127,6 +139,7 @@ class ContinuationSettings:
     blend_seconds: float = 0.12
     skeleton: str = "AUTO"  # or a skeleton name: which canonical skeleton to map to
     pad_history: bool = False  # repeat the first pose where the take is shorter than needed
+    long_method: str = "history-if-periodic"  # one of LONG_METHODS
 
     def __post_init__(self):
         cut, horizon = self.cut_frame, self.horizon_seconds
@@ -148,6 +161,11 @@ class ContinuationSettings:
             raise ContinuationError(
                 f"root motion must be one of {', '.join(ROOT_MODES)}, not {self.root_motion!r}"
             )
+        if self.long_method not in LONG_METHODS:
+            raise ContinuationError(
+                f"the long-continuation method must be one of {', '.join(LONG_METHODS)}, "
+                f"not {self.long_method!r}"
+            )
         blend = self.blend_seconds
         if not (_is_finite_number(blend) and 0 <= blend <= MAX_BLEND_SECONDS):
             raise ContinuationError(
@@ -165,25 +183,10 @@ class Continuation:
     skeleton: Skeleton
     held_joints: tuple[str, ...]  # kept at the take's pose at the cut (outside training)
     warnings: tuple[str, ...]
+    method: str  # what made the motion, in words (the panel and reports show it)
 
 
 # ---- the root ------------------------------------------------------------------
-def heading(rotations: np.ndarray) -> np.ndarray:
-    """Yaw (rad, about +Y) of the root's forward axis (+Z). (..., 3, 3) column form -> (...)."""
-    forward = rotations[..., :, 2]
-    return np.arctan2(forward[..., 0], forward[..., 2])
-
-
-def yaw_matrix(angle: np.ndarray) -> np.ndarray:
-    """Column-form rotation about +Y. (...) -> (..., 3, 3)."""
-    c, s = np.cos(angle), np.sin(angle)
-    one, zero = np.ones_like(angle), np.zeros_like(angle)
-    return np.stack(
-        [np.stack([c, zero, s], -1), np.stack([zero, one, zero], -1), np.stack([-s, zero, c], -1)],
-        -2,
-    )
-
-
 def _turn_ground(xz: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """Rotate ground-plane vectors (x, z) about +Y. (..., 2), (...) -> (..., 2)."""
     c, s = np.cos(yaw), np.sin(yaw)
@@ -315,11 +318,12 @@ def _global_root(motion: CanonicalMotion) -> tuple[np.ndarray, np.ndarray]:
 
 def continue_motion_steps(
     history: CanonicalMotion, predictor, horizon: int, blend_rows: int = 3,
-    root: str = "continue", rate_hz: float = 25.0,
+    root: str = "continue", rate_hz: float = 25.0, long_method: str = "history-if-periodic",
 ):
     """Continue ``history`` (T rows at ``rate_hz``, absolute root, the last at the cut)
-    by ``horizon`` rows. A generator: yields the fraction predicted after each pass of
-    the predictor, and returns the :class:`Continuation`."""
+    by ``horizon`` rows; past the model's first second as ``long_method`` says. A
+    generator: yields the fraction predicted after each pass of the predictor, and
+    returns the :class:`Continuation`."""
     frames = history.frames
     skeleton = skeleton_for_width(frames.shape[-1])
     if getattr(predictor, "output", "expmap") != "expmap":
@@ -337,6 +341,15 @@ def continue_motion_steps(
         raise ContinuationError(f"cannot use the weights file: {error}") from None
     predicted = np.asarray(predicted, dtype=np.float64)
     predicted[:, joint_columns(held)] = rows[-1, joint_columns(held)]  # the take's own pose
+    method = predictor.name
+    if (
+        long_method == "history-if-periodic"
+        and horizon > HANDOVER_S * rate_hz
+        and len(rows) >= min_history_rows(rate_hz)
+        and is_periodic(rows, rate_hz)
+    ):
+        predicted = hand_over_to_history(rows, predicted, rate_hz)
+        method += f", then the take's own cycle from {HANDOVER_S:g} s"
     predicted = blend_seam(rows, predicted, blend_rows)
     observed_root = _global_root(history)
     predicted_root = None
@@ -357,17 +370,12 @@ def continue_motion_steps(
         np.concatenate([continuous[-1:, 3:].reshape(1, -1, 3), expmaps]),
     )
     held_names = tuple(skeleton.joint_names[j] for j in held)
-    return Continuation(motion, predictor.name, skeleton, held_names, tuple(warnings))
+    return Continuation(motion, predictor.name, skeleton, held_names, tuple(warnings), method)
 
 
-def continue_motion(
-    history: CanonicalMotion, predictor, horizon: int, blend_rows: int = 3,
-    root: str = "continue", rate_hz: float = 25.0,
-) -> Continuation:
-    """:func:`continue_motion_steps` in one go."""
-    return run_steps(
-        continue_motion_steps(history, predictor, horizon, blend_rows, root, rate_hz)
-    )
+def continue_motion(history: CanonicalMotion, predictor, horizon: int, **options) -> Continuation:
+    """:func:`continue_motion_steps` in one go (the same keyword options)."""
+    return run_steps(continue_motion_steps(history, predictor, horizon, **options))
 
 
 def run_steps(steps, progress=None):

@@ -134,3 +134,19 @@ def absolute_to_rows(
     out = frames.copy()
     out[:, :6] = trajectory_to_rows(frames[:, :3], rotations, skeleton, steps_per_row)
     return out
+
+
+def heading(rotations: np.ndarray) -> np.ndarray:
+    """Yaw (rad, about +Y) of the root's forward axis (+Z). (..., 3, 3) column form -> (...)."""
+    forward = rotations[..., :, 2]
+    return np.arctan2(forward[..., 0], forward[..., 2])
+
+
+def yaw_matrix(angle: np.ndarray) -> np.ndarray:
+    """Column-form rotation about +Y. (...) -> (..., 3, 3)."""
+    c, s = np.cos(angle), np.sin(angle)
+    one, zero = np.ones_like(angle), np.zeros_like(angle)
+    return np.stack(
+        [np.stack([c, zero, s], -1), np.stack([zero, one, zero], -1), np.stack([-s, zero, c], -1)],
+        -2,
+    )

@@ -10,11 +10,10 @@ from motion_core.continuation import (
     blend_seam,
     continue_motion,
     continue_root,
-    heading,
-    yaw_matrix,
 )
+from motion_core.kinematics import forward_kinematics
 from motion_core.retarget import CanonicalMotion
-from motion_core.root_motion import rows_to_absolute
+from motion_core.root_motion import heading, rows_to_absolute, yaw_matrix
 from motion_core.rotations import expmap_make_continuous, expmap_to_rotmat, geodesic_angle
 from motion_core.sample_takes import walk_cycle
 from motion_core.skeleton import CMU, H36M
@@ -188,3 +187,24 @@ def test_a_model_that_does_not_predict_the_root_keeps_its_tilt_and_height():
         assert tilt.max() < 1e-9, name
         np.testing.assert_allclose(got.root_positions[:, 1], positions[-1, 1])
     assert runtime.load("cha-h36m").predicts_root
+
+
+def test_past_a_second_a_repeating_take_goes_on_with_its_own_cycle():
+    motion = walk_motion(H36M, seconds=8.0)
+    history = CanonicalMotion(motion.root_positions[:50], motion.expmaps[:50])
+    predictor = runtime.load("dgcn-h36m")
+
+    def speed(m: CanonicalMotion) -> float:  # mean joint speed, root zeroed, mm a row
+        positions = forward_kinematics(m.frames, H36M, zero_root=True)
+        return float(np.linalg.norm(np.diff(positions, axis=0), axis=-1).mean())
+
+    observed = speed(history)
+    handed = continue_motion(history, predictor, 100)
+    plain = continue_motion(history, predictor, 100, long_method="model")
+    assert "own cycle" in handed.method and plain.method == "dgcn-h36m"
+    late = slice(50, None)  # 2-4 s
+    assert speed(CanonicalMotion(handed.motion.root_positions[late],
+                                 handed.motion.expmaps[late])) > 0.7 * observed
+    np.testing.assert_allclose(handed.motion.expmaps[:25], plain.motion.expmaps[:25])
+    short = continue_motion(history, predictor, 25)  # within the model's second: the model
+    assert short.method == "dgcn-h36m"

@@ -2,6 +2,8 @@ import numpy as np
 import pytest
 
 from motion_core import datasets
+from motion_core.kinematics import forward_kinematics
+from motion_core.periodicity import dominant_period
 
 
 def test_missing_files_are_named(data_root):
@@ -75,3 +77,46 @@ def test_validation_split_does_not_overlap():
     seq = np.arange(100.0)[:, None]
     train, val = datasets.split_for_validation(seq, 0.1)
     assert len(train) == 90 and len(val) == 10 and train[-1, 0] < val[0, 0]
+
+
+# Stride (one full gait cycle) periods people walk and run at: walking from a slow
+# lab stroll (~75 steps a minute, H3.6M's walkers cover 0.6-1.0 m/s) to a brisk walk,
+# running from a jog to a run.
+GAIT_PERIOD_S = {"walking": (0.9, 1.7), "running": (0.6, 0.9)}
+# Rates a row could be mistaken for: H3.6M's rows read as its files' 50 Hz (the
+# subsampling forgotten), CMU's as the published protocol's 25 Hz.
+MISTAKEN_RATE_HZ = {"h36m": float(datasets.SOURCE_FPS), "cmu": float(datasets.MODEL_FPS)}
+GAIT_TAKES = {
+    "h36m": [
+        datasets.h36m_take(s, "walking", n)
+        for s in (*datasets.H36M_TRAIN_SUBJECTS, datasets.H36M_TEST_SUBJECT)
+        for n in datasets.H36M_SUBACTIONS
+    ],
+    "cmu": [
+        datasets.cmu_take(split, action, n)
+        for action in ("walking", "running")
+        for split in ("train", "test")
+        for n in (datasets.CMU_TRAIN_TRIALS if split == "train" else datasets.CMU_TEST_TRIALS)
+    ],
+}
+
+
+def gait_period_rows(take, data_root) -> float | None:
+    """A take's stride, measured in rows on its root-zeroed joint positions (the
+    search spans 10-150 rows whatever the rate, so it does not assume one)."""
+    positions = forward_kinematics(datasets.load_take(take, data_root), take.skeleton, True)
+    return dominant_period(positions, 1.0, min_period_s=10, max_period_s=150)
+
+
+@pytest.mark.parametrize("dataset", sorted(GAIT_TAKES))
+def test_row_rates_give_human_gait_periods(dataset, data_root):
+    rate = datasets.ROW_RATE_HZ[dataset]
+    takes = [t for t in GAIT_TAKES[dataset] if t.path(data_root) is not None]
+    assert takes, f"no {dataset} walking take under {data_root}"
+    for take in takes:
+        rows = gait_period_rows(take, data_root)
+        assert rows is not None, f"{take}: no gait cycle found"
+        low, high = GAIT_PERIOD_S[take.action]
+        assert low <= rows / rate <= high, f"{take}: {rows:.1f} rows = {rows / rate:.2f} s"
+        mistaken = MISTAKEN_RATE_HZ[dataset]
+        assert not low <= rows / mistaken <= high, f"{take}: fits {mistaken:g} Hz too"
