@@ -28,6 +28,7 @@ spelling (:func:`motion_core.humanoid.name_key`).
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, MutableMapping
+from dataclasses import replace
 
 import bpy
 import numpy as np
@@ -129,26 +130,29 @@ def _owner(armature: bpy.types.Armature) -> bpy.types.Object | None:
     return users[0] if len(users) == 1 else None
 
 
-def rig_bones(armature: bpy.types.Armature, world: np.ndarray | None = None) -> RigBones:
+def rig_bones(
+    armature: bpy.types.Armature, world: np.ndarray | None = None, posed: bool = False
+) -> RigBones:
     """An armature's bones for :func:`motion_core.humanoid.detect_humanoid`. ``world``
     (4, 4): the object's world matrix, which gives the world's up and Blender's usual
     facing (-Y) in armature space; by default the matrix of the one object using
-    ``armature`` (the identity when several or none do)."""
+    ``armature`` (the identity when several or none do). ``posed``: the bones where that
+    object's pose puts them now, not where they rest."""
+    owner = _owner(armature)
     if world is None:
-        owner = _owner(armature)
         world = np.eye(4) if owner is None else np.array(owner.matrix_world)
-    bones = armature.bones
+    bones = owner.pose.bones if posed else armature.bones
     names = tuple(bone.name for bone in bones)
     index = {name: i for i, name in enumerate(names)}
     parents = np.array([index[b.parent.name] if b.parent else -1 for b in bones], dtype=int)
     ends = {}
-    for attribute in ("head_local", "tail_local"):
+    for attribute in ("head", "tail") if posed else ("head_local", "tail_local"):
         buffer = np.empty(3 * len(bones), dtype=np.float32)
         bones.foreach_get(attribute, buffer)
-        ends[attribute] = buffer.reshape(-1, 3).astype(np.float64)
+        ends[attribute[:4]] = buffer.reshape(-1, 3).astype(np.float64)
     to_armature = np.linalg.inv(np.asarray(world, dtype=np.float64)[:3, :3])
     return RigBones(
-        names, parents, ends["head_local"], ends["tail_local"],
+        names, parents, ends["head"], ends["tail"],
         up=to_armature @ (0.0, 0.0, 1.0), forward=to_armature @ (0.0, -1.0, 0.0),
     )
 
@@ -157,10 +161,7 @@ def rig_bones(armature: bpy.types.Armature, world: np.ndarray | None = None) -> 
 _DETECTED: dict[tuple, humanoid.Humanoid | NotHumanoidError] = {}
 
 
-def detect_humanoid(armature: bpy.types.Armature) -> humanoid.Humanoid:
-    """The humanoid roles of ``armature``'s bones; raises :class:`MappingError` (saying
-    why) for a rig that is not a humanoid."""
-    bones = rig_bones(armature)
+def _detected(bones: RigBones) -> humanoid.Humanoid | NotHumanoidError:
     key = (bones.names, *(a.tobytes() for a in (bones.parents, bones.heads, bones.tails,
                                                 bones.up, bones.forward)))
     if key not in _DETECTED:
@@ -170,7 +171,22 @@ def detect_humanoid(armature: bpy.types.Armature) -> humanoid.Humanoid:
             _DETECTED[key] = humanoid.detect_humanoid(bones)
         except NotHumanoidError as error:
             _DETECTED[key] = error
-    found = _DETECTED[key]
+    return _DETECTED[key]
+
+
+def detect_humanoid(armature: bpy.types.Armature) -> humanoid.Humanoid:
+    """The humanoid roles of ``armature``'s bones; raises :class:`MappingError` (saying
+    why) for a rig that is not a humanoid. Where the rest pose is no standing figure
+    (BVH files whose every bone rests along one axis, the joint orients baked into the
+    motion), the pose the character is in now decides the structure instead."""
+    found = _detected(rig_bones(armature))
+    owner = _owner(armature)
+    if isinstance(found, NotHumanoidError) and owner is not None and owner.pose is not None:
+        posed = _detected(rig_bones(armature, posed=True))
+        if not isinstance(posed, NotHumanoidError):
+            note = (f"the rest pose is no standing figure ({found}); the structure was read "
+                    "from the current pose")
+            return replace(posed, notes=(*posed.notes, note))
     if isinstance(found, NotHumanoidError):
         raise MappingError(
             f"cannot map the bones of {armature.name}: {found}. Map its joints by hand "

@@ -46,6 +46,7 @@ from . import actions
 from .mapping import mapping_for, validate_mapping
 
 _ROTATION_PATHS = {"QUATERNION": "rotation_quaternion", "AXIS_ANGLE": "rotation_axis_angle"}
+REST_FIT_LIMIT = 0.25  # chord between unit vectors, ~14 degrees: see bind
 _LINEAR = bpy.types.Keyframe.bl_rna.properties["interpolation"].enum_items["LINEAR"].value
 
 
@@ -129,8 +130,21 @@ def bind(
         validate_mapping(joints, skeleton.name, layout.names)
     index = {name: i for i, name in enumerate(layout.names)}
     joint_bones = [index[joints[j]] if joints.get(j) else -1 for j in skeleton.joint_names]
-    rest_world = np.array(obj.matrix_world) @ layout.rest_local
-    return retarget.bind_rig(skeleton, joint_bones, rest_world, fill)
+    world = np.array(obj.matrix_world)
+    binding = retarget.bind_rig(skeleton, joint_bones, world @ layout.rest_local, fill)
+    if binding.fit_error > REST_FIT_LIMIT:
+        # A rest pose that is no rigid image of a body (exporters that bake joint
+        # orients into the motion rest every bone along one axis): the pose the rig
+        # is in now is the reference instead, if it fits better.
+        posed = retarget.bind_rig(skeleton, joint_bones, world @ _pose_matrices(obj), fill)
+        if posed.fit_error < binding.fit_error:
+            return posed
+    return binding
+
+
+def _pose_matrices(obj: bpy.types.Object) -> np.ndarray:
+    """Every pose bone's matrix (armature space) now, in pose-bone order. -> (B, 4, 4)"""
+    return _matrices(obj.evaluated_get(bpy.context.evaluated_depsgraph_get()).pose.bones, "matrix")
 
 
 def read_motion(

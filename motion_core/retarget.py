@@ -106,6 +106,9 @@ class RigBinding:
     bone_to_joint: np.ndarray  # (J, 3, 3) X_j, identity for unmapped joints
     rig_scale: float  # world units per canonical mm
     fill: np.ndarray  # (J, 3) local expmaps of the joints without a bone
+    # Largest misfit (chord between unit vectors) of a joint whose bones fix its whole
+    # rotation: 0 where the reference pose is a rigid image of the canonical skeleton's.
+    fit_error: float = 0.0
 
     @property
     def mapped(self) -> np.ndarray:
@@ -177,9 +180,10 @@ def bind_rig(
     """Bind a rig to a canonical skeleton.
 
     ``joint_bones`` (J,): rig bone index per joint, -1 for none (the root must be
-    mapped). ``rest_world`` (B, 4, 4): each bone's rest matrix in world space
-    (object world matrix @ ``bone.matrix_local``). ``fill`` (J, 3): local expmaps
-    for the joints without a bone (default zeros).
+    mapped). ``rest_world`` (B, 4, 4): each bone's matrix in world space in the
+    reference pose, usually the rest pose (object world matrix @ ``bone.matrix_local``);
+    any pose of the rig will do, since the canonical pose that matches it is fitted.
+    ``fill`` (J, 3): local expmaps for the joints without a bone (default zeros).
     """
     joint_bones = np.asarray(joint_bones, dtype=int)
     if joint_bones.shape != (skeleton.num_joints,):
@@ -192,7 +196,7 @@ def bind_rig(
     mapped = joint_bones >= 0
     heads = rest_world[:, :3, 3]
     rest = np.empty((skeleton.num_joints, 3, 3))
-    rig_length = canonical_length = 0.0
+    rig_length = canonical_length = fit_error = 0.0
     for j in range(skeleton.num_joints):  # parents first (parents[j] < j)
         parent_rest = rest[skeleton.parents[j]] if j else np.eye(3)
         if not mapped[j]:
@@ -209,6 +213,7 @@ def bind_rig(
         v = np.array([b / np.linalg.norm(b) for _, b in pairs]).reshape(-1, 3)
         if len(u) and np.linalg.matrix_rank(u, tol=1e-3) >= 2:
             rest[j] = _kabsch(u, v)
+            fit_error = max(fit_error, float(np.linalg.norm(u @ rest[j].T - v, axis=-1).max()))
         elif len(u):
             rest[j] = swing_rotation(parent_rest @ u[0], v[0]) @ parent_rest
         else:
@@ -221,7 +226,8 @@ def bind_rig(
     )
     fill = np.zeros((skeleton.num_joints, 3)) if fill is None else np.asarray(fill, float)
     return RigBinding(
-        skeleton, joint_bones, rest, bone_to_joint, rig_length / canonical_length, fill
+        skeleton, joint_bones, rest, bone_to_joint, rig_length / canonical_length, fill,
+        fit_error,
     )
 
 

@@ -259,6 +259,32 @@ def test_bvh_import_is_detected_read_and_written_back(takes, scene, tmp_path):
     np.testing.assert_allclose(rewritten[:, mapped], imported[:, mapped], atol=1e-3)
 
 
+@pytest.mark.parametrize(("skeleton", "tolerance_mm"), [(CMU, 1.0), (H36M, 150.0)])
+def test_a_bvh_resting_as_no_standing_figure_maps_from_its_pose(
+    takes, scene, tmp_path, skeleton, tolerance_mm
+):
+    """Exporters that bake joint orients into the motion (every bone rests along +X, the
+    figure only stands when it plays) map from the pose and bind to it. CMU converts
+    exactly; H3.6M's zero-length spine joint turns with the pose, so its hips fit the
+    pose only to ~3 degrees (the rest binding was 400 mm off)."""
+    frames = takes[skeleton.name]
+    path = tmp_path / "oriented.bvh"
+    write_bvh(path, frames, skeleton, frame_time=0.04, scale=0.1, oriented=True)
+    bpy.ops.import_anim.bvh(filepath=str(path), global_scale=0.01, update_scene_fps=True)
+    obj = bpy.context.view_layer.objects.active
+    scene.frame_set(1)
+    detected = mapping.detect_mapping(obj.data, skeleton.name)
+    assert any("current pose" in note for note in detected.notes)
+    assert detected.joints == {j: j for j in skeleton.joint_names if not j.endswith("_end")}
+    binding = rig.bind(obj, skeleton, detected.joints)
+    assert binding.fit_error < rig.REST_FIT_LIMIT
+    read = rig.read_motion(obj, binding, np.arange(1, FRAMES + 1))
+    mapped = [skeleton.index(j) for j in detected.joints]
+    got = forward_kinematics(read.frames, skeleton, zero_root=True)[:, mapped]
+    want = forward_kinematics(frames, skeleton, zero_root=True)[:, mapped]
+    assert np.abs(got - want).max() < tolerance_mm
+
+
 # ---- names and the stored mapping ----------------------------------------------------
 @pytest.mark.parametrize(
     "names, prefix", [("mixamo", "mixamorig:"), ("mixamo", "mixamorig1:"), ("rigify", "")]
