@@ -201,10 +201,11 @@ def detect_mapping(armature: bpy.types.Armature, skeleton: str) -> JointMapping:
     return detect_humanoid(armature).joints(skeleton)
 
 
-def skeleton_for(armature: bpy.types.Armature) -> str:
+def skeleton_for(armature: bpy.types.Armature, preferred: str) -> str:
     """The skeleton to use for ``armature``: one with a stored, complete mapping (the
-    more joints, the better), else the one its detected mapping covers best (the share
-    of the skeleton's joints with a bone, then the number of bones used)."""
+    more joints, the better), else ``preferred`` where the detected mapping has all its
+    required joints, else the skeleton the detected mapping covers best (the share of
+    its joints with a bone, then the number of bones used)."""
     stored = {}
     for name in sorted(PRESETS):
         joints = stored_mapping(armature, name)
@@ -213,6 +214,8 @@ def skeleton_for(armature: bpy.types.Armature) -> str:
     if stored:
         return max(stored, key=stored.get)
     found = detect_humanoid(armature)
+    if not missing_required(found.joints(preferred).joints, preferred):
+        return preferred
 
     def coverage(name):
         joints = found.joints(name).joints

@@ -21,6 +21,7 @@ import bpy
 import numpy as np
 
 from motion_core.continuation import (
+    DEFAULT_SKELETON,
     HISTORY_SECONDS,
     Continuation,
     ContinuationError,
@@ -28,6 +29,7 @@ from motion_core.continuation import (
     continue_motion_steps,
     joint_error,
     model_rate,
+    preferred_skeleton,
     resolve_predictor,
     run_steps,
 )
@@ -58,13 +60,16 @@ class Result:
         return None if self.error_mm is None else float(self.error_mm.mean())
 
 
-def choose_skeleton(obj: bpy.types.Object, wanted: str = "AUTO") -> str:
-    """The skeleton the armature's bones map to (:func:`mapping.skeleton_for`: a stored,
-    complete mapping wins, else the skeleton the detected mapping covers best)."""
+def choose_skeleton(
+    obj: bpy.types.Object, wanted: str = "AUTO", preferred: str = DEFAULT_SKELETON
+) -> str:
+    """The skeleton to continue the armature on (:func:`mapping.skeleton_for`: a stored,
+    complete mapping wins, else ``preferred``: the chosen model's, or the skeleton whose
+    models measure best on real takes)."""
     if wanted != "AUTO":
         return wanted
     try:
-        return mapping.skeleton_for(obj.data)
+        return mapping.skeleton_for(obj.data, preferred=preferred)
     except mapping.MappingError as error:
         raise ContinuationError(str(error)) from None
 
@@ -126,10 +131,10 @@ def prepare(
             f"the cut (frame {cut}) is outside {obj.name}'s take (frames {start_frame:g}-"
             f"{end_frame:g}): put the playhead or the cut frame inside the take"
         )
-    skeleton_name = choose_skeleton(obj, settings.skeleton)
-    predictor = resolve_predictor(
-        settings.model, skeleton_name, preferences.extra_weights_folders()
-    )
+    folders = preferences.extra_weights_folders()
+    preferred = preferred_skeleton(settings.model, folders)
+    skeleton_name = choose_skeleton(obj, settings.skeleton, preferred)
+    predictor = resolve_predictor(settings.model, skeleton_name, folders)
     clock = ModelClock(model_rate(predictor, skeleton_name), rig.scene_fps(scene))
     count = clock.rows_in(HISTORY_SECONDS)
     available = clock.rows_between(start_frame, cut)

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from motion_core import runtime
-from motion_core.baselines import constant_velocity
+from motion_core.baselines import BASELINES, constant_velocity
 from motion_core.datasets import ROW_RATE_HZ
 from motion_core.history_match import (
     HANDOVER_S,
@@ -81,6 +81,10 @@ class ContinuationError(ValueError):
 # The menus' model families, best measured on real takes first: a family takes the
 # weights of the rig's skeleton (``dgcn`` on an H3.6M mapping -> ``dgcn-h36m``).
 MODEL_FAMILIES = {"dgcn": "DGCN", "cha": "CHA"}
+# The skeleton whose models continue real takes best, whatever the bone names suggest:
+# on the real-take corpus (benchmarks/real_takes.py) dgcn-h36m beat holding the last
+# pose on 6 of 10 mapped takes at 1 s, dgcn-cmu (at its data's 60 Hz) on 3.
+DEFAULT_SKELETON = "h36m"
 
 
 def resolve_predictor(choice: str, skeleton: str, extra_folders=()) -> runtime.Predictor:
@@ -105,6 +109,17 @@ def resolve_predictor(choice: str, skeleton: str, extra_folders=()) -> runtime.P
     if predictor.output != "expmap":
         raise ContinuationError(f"{predictor.name} predicts joint positions; pick an angle model")
     return predictor
+
+
+def preferred_skeleton(choice: str, extra_folders=()) -> str:
+    """The skeleton a menu choice runs best on: a named model's own, else (families and
+    baselines run on either) :data:`DEFAULT_SKELETON`."""
+    if choice in MODEL_FAMILIES or choice in BASELINES:
+        return DEFAULT_SKELETON
+    try:
+        return runtime.load(choice, extra_folders).skeletons[0]
+    except (KeyError, runtime.WeightsError):
+        return DEFAULT_SKELETON  # resolve_predictor says what is wrong with it
 
 
 def model_rate(predictor: runtime.Predictor, skeleton: str) -> float:

@@ -1,4 +1,5 @@
-"""Headless batch, rendered comparisons, safety, and the built zip installed into bpy."""
+"""Headless batch: inputs, failures, output folders, safety, and the built zip installed
+into bpy. (The rendered comparison and the report: tests/test_render_bpy.py.)"""
 
 import json
 import subprocess
@@ -11,7 +12,8 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from motion_cli import batch, render  # noqa: E402
+from blender_addon.actions import fcurves_of  # noqa: E402
+from motion_cli import batch  # noqa: E402
 from motion_core import datasets  # noqa: E402
 from motion_core.root_motion import rows_to_absolute  # noqa: E402
 from motion_core.runtime.weights import load_weights  # noqa: E402
@@ -58,10 +60,13 @@ def test_batch_runs_every_input_and_reports_failures(data_root, tmp_path):
     assert "matches no skeleton" in summary[1]["error"]
     for name, skeleton in (("walker", "h36m"), ("cmu_walk", "cmu"), ("eating_2", "h36m")):
         errors = json.loads((out / name / "errors.json").read_text())
-        assert errors["skeleton"] == skeleton and len(errors["model_error_mm"]) == 10
-        assert len(errors["frames"]) == len(errors["zero_velocity_error_scene"]) == 10
+        rows = 10 if skeleton == "h36m" else 24  # 0.4 s at the data set's rate
+        assert errors["skeleton"] == skeleton and len(errors["model_error_mm"]) == rows
+        zero = errors["baselines"]["zero-velocity"]
+        assert len(errors["frames"]) == len(zero["error_scene"]) == rows
         assert errors["frames"][0] > errors["cut_frame"]
-        assert (out / name / "result.blend").is_file() and (out / name / "errors.svg").is_file()
+        for output in ("result.blend", "errors.svg", "errors.png"):
+            assert (out / name / output).is_file()
     assert "| cmu_walk.bvh | ok |" in (out / "summary.md").read_text()
 
 
@@ -72,26 +77,6 @@ def test_scripts_in_a_blend_never_run(tmp_path):
                        "--horizon", "0.2", "--no-render"]) == 0  # fmt: skip
     assert not marker.exists()
     assert not bpy.context.preferences.filepaths.use_scripts_auto_execute
-
-
-def test_rendered_comparison_shows_prediction_and_ghost(tmp_path):
-    blend = walk_blend(tmp_path / "walker.blend")
-    out = tmp_path / "out"
-    assert (
-        batch.main(
-            [str(blend), "--out", str(out), "--model", "constant-velocity", "--horizon", "0.4"]
-        )
-        == 0
-    )
-    strip = out / "walker" / "strip.png"
-    video = out / "walker" / "comparison.mp4"
-    assert video.is_file() and video.stat().st_size > 1000
-    image = bpy.data.images.load(str(strip))
-    pixels = np.empty(image.size[0] * image.size[1] * 4, dtype=np.float32)
-    image.pixels.foreach_get(pixels)
-    pixels = pixels.reshape(image.size[1], image.size[0], 4)
-    assert render.colour_share(pixels, render.PREDICTION_COLOR) > 0.003
-    assert render.colour_share(pixels, render.GHOST_COLOR) > 0.003
 
 
 def test_built_zip_installs_runs_and_uninstalls(tmp_path):
@@ -143,12 +128,17 @@ assert bpy.ops.motion.continue_motion() == {{"FINISHED"}}
 assert obj.animation_data.action.name == "walk.continued"
 # Preferences: the default model, and valid weights files of the extra folder in the menu.
 import os, tempfile
-import numpy as np
-from motion_core.runtime.weights import save_weights
+from motion_core.runtime.weights import load_weights, save_weights
 folder = tempfile.mkdtemp()
-save_weights(os.path.join(folder, "mine.npz"), name="mine", model="dgcn", config={{"nodes": 2}},
-             skeleton="h36m", input_frames=10, output_frames=10, mean=np.zeros(99),
-             std=np.ones(99), used_dims=np.arange(54), params={{"w": np.zeros((2, 2))}})
+# A valid file of another name: the installed copy's own DGCN weights, saved again as "mine".
+shipped = load_weights(os.path.join(os.path.dirname(motion_core.__file__), "weights",
+                                    "dgcn-h36m.npz"))
+meta = shipped.meta
+save_weights(os.path.join(folder, "mine.npz"), name="mine", model=meta["model"],
+             config=meta["config"], skeleton=meta["skeleton"], input_frames=meta["input_frames"],
+             output_frames=meta["output_frames"], mean=shipped.mean, std=shipped.std,
+             used_dims=shipped.used_dims, params=shipped.params, extra=meta["extra"],
+             param_dtype=next(iter(shipped.params.values())).dtype)
 open(os.path.join(folder, "broken.npz"), "wb").write(b"not weights")
 prefs = bpy.context.preferences.addons[name].preferences
 prefs.weights_folder = folder
@@ -188,3 +178,130 @@ def test_demo_continues_the_generated_walk(tmp_path, capsys):
     errors = json.loads((tmp_path / "walk" / "errors.json").read_text())
     assert errors["cut_frame"] == 101 and len(errors["model_error_mm"]) == 25
     assert (tmp_path / "walk.blend").is_file() and (tmp_path / "walk" / "result.blend").is_file()
+
+
+def _walk_bvh(path: Path, seconds: float = 4.0) -> Path:
+    write_bvh(path, rows_to_absolute(walk_cycle(H36M, seconds), H36M), H36M)
+    return path
+
+
+def _strict_json(path: Path) -> dict:
+    return json.loads(path.read_text(), parse_constant=lambda c: pytest.fail(f"{c} in {path}"))
+
+
+def test_inputs_with_the_same_stem_get_their_own_folders(tmp_path):
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    inputs = [_walk_bvh(tmp_path / "a" / "walk.bvh"), _walk_bvh(tmp_path / "b" / "walk.bvh", 3.0),
+              _walk_bvh(tmp_path / "walk.v1.bvh", 5.0)]
+    out = tmp_path / "out"
+    args = ["--out", str(out), "--model", "zero-velocity", "--horizon", "0.2", "--no-render"]
+    assert batch.main([str(p) for p in inputs] + args) == 0
+    summary = json.loads((out / "summary.json").read_text())["inputs"]
+    assert [row["folder"] for row in summary] == ["a-walk", "b-walk", "walk.v1"]
+    for row, path in zip(summary, inputs, strict=True):
+        assert _strict_json(out / row["folder"] / "errors.json")["input"] == str(path)
+    cuts = {row["cut_frame"] for row in summary}
+    assert len(cuts) == 3  # three takes of different lengths, each its own result
+
+
+def test_output_names_are_unique_readable_and_repeatable():
+    paths = [Path("x/a/walk.bvh"), Path("y/a/walk.bvh"), Path("x/walk.blend"),
+             Path("x/walk.bvh"), Path("x/walk.bvh"), Path("z/run 2.txt.gz")]
+    names = batch.output_names(paths)
+    assert names == batch.output_names(paths)
+    assert len(set(names)) == len(names)
+    assert names[:2] == ["x-a-walk", "y-a-walk"] and names[5] == "run_2"
+    assert names[2] == "x-walk-blend" and names[3:5] == ["x-walk-bvh", "x-walk-bvh-2"]
+
+
+def test_unreadable_inputs_fail_with_one_line_reasons(tmp_path, capsys):
+    good = _walk_bvh(tmp_path / "good.bvh")
+    text = good.read_text()
+    (tmp_path / "empty.bvh").write_text("")
+    (tmp_path / "truncated.bvh").write_text(text[: len(text) * 2 // 3])
+    (tmp_path / "headless.bvh").write_text(text[: text.index("MOTION")])
+    (tmp_path / "notbvh.bvh").write_text("just some words\n")
+    (tmp_path / "broken.blend").write_bytes(b"BLENDER-v300 and then nothing that makes sense")
+    names = ["missing.bvh", "empty.bvh", "truncated.bvh", "headless.bvh", "notbvh.bvh",
+             "broken.blend", "good.bvh"]
+    out = tmp_path / "out"
+    code = batch.main([str(tmp_path / n) for n in names]
+                      + ["--out", str(out), "--model", "zero-velocity", "--no-render"])
+    assert code == 1
+    errors = [row.get("error") for row in json.loads((out / "summary.json").read_text())["inputs"]]
+    expected = ["no such file", "empty", "truncated: the header declares 100 frames",
+                "truncated: the file ends before its MOTION header", "not a BVH file",
+                "Blender cannot open it", None]
+    for error, words in zip(errors, expected, strict=True):
+        assert (error is None) if words is None else (words in error and "\n" not in error)
+    printed = capsys.readouterr()
+    assert "Traceback" not in printed.err + printed.out
+
+
+@pytest.mark.parametrize("kind", ["file", "inside a file", "unwritable"])
+def test_an_unusable_out_folder_stops_before_any_work(tmp_path, capsys, kind):
+    blocker = tmp_path / "taken"
+    blocker.write_text("not a folder")
+    out = {"file": blocker, "inside a file": blocker / "out",
+           "unwritable": Path("/proc/motion_batch_out")}[kind]
+    take = _walk_bvh(tmp_path / "walk.bvh")
+    assert batch.main([str(take), "--out", str(out), "--no-render"]) == 2
+    printed = capsys.readouterr()
+    assert "--out" in printed.err and "Traceback" not in printed.err
+    assert "[1/1]" not in printed.out  # nothing was loaded or predicted
+    assert blocker.read_text() == "not a folder"
+
+
+def _world_pose(obj) -> np.ndarray:
+    return np.array([np.array(obj.matrix_world @ b.matrix) for b in obj.pose.bones])
+
+
+def test_a_long_bvh_is_read_only_around_the_cut_at_its_own_frames(tmp_path):
+    long = _walk_bvh(tmp_path / "long.bvh", 60.0)  # 1500 frames at 25 fps
+    choice = batch.CutChoice(None, 0.5, 2.5, 1.0)
+    obj, cut = batch.load_take(long, choice)
+    first, last = obj.animation_data.action.frame_range
+    assert cut == round(1 + 0.5 * 1499) and first >= cut - 2.5 * 25 - 3 and last <= cut + 25 + 3
+    assert last - first < 100
+    frames = [int(first), cut - 50, cut, cut + 25]
+    trimmed = []
+    for frame in frames:
+        bpy.context.scene.frame_set(frame)
+        trimmed.append(_world_pose(obj))
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.ops.import_anim.bvh(filepath=str(long), update_scene_fps=True)
+    whole = bpy.context.scene.objects["long"]
+    assert whole.animation_data.action.frame_range[1] == 1500
+    for frame, pose in zip(frames, trimmed, strict=True):
+        bpy.context.scene.frame_set(frame)
+        np.testing.assert_allclose(_world_pose(whole), pose, atol=1e-5)
+
+
+def test_nan_keys_after_the_cut_give_null_errors_and_gaps(tmp_path):
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.context.scene.render.fps = 25
+    obj = build_rig("h36m", name="Walker")
+    action = key_take(obj, rows_to_absolute(walk_cycle(H36M, 5.0), H36M), action_name="walk")
+    cut, spoilt = 75, [79, 80]  # keys at every frame from 1: key i is frame i + 1
+    for curve in fcurves_of(action, obj):
+        if "Hips" in curve.data_path and curve.data_path.endswith("location"):
+            for frame in spoilt:
+                curve.keyframe_points[frame - 1].co.y = float("nan")
+            for key in curve.keyframe_points:
+                key.interpolation = "LINEAR"
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "spoilt.blend"))
+    out = tmp_path / "out"
+    args = ["--out", str(out), "--cut", str(cut), "--model", "constant-velocity", "--horizon",
+            "0.4", "--no-render"]
+    assert batch.main([str(tmp_path / "spoilt.blend"), *args]) == 0
+    errors = _strict_json(out / "spoilt" / "errors.json")
+    frames = np.array(errors["frames"])
+    assert len(frames) == 10 and frames[0] == cut + 1
+    missing = {int(f) for f, e in zip(frames, errors["model_error_mm"], strict=True) if e is None}
+    assert missing and missing <= set(range(spoilt[0] - 1, spoilt[-1] + 2))
+    zero = errors["baselines"]["zero-velocity"]["error_mm"]
+    assert [e is None for e in zero] == [int(f) in missing for f in frames]
+    assert "nan" not in (out / "spoilt" / "errors.svg").read_text().lower()
+    row = json.loads((out / "summary.json").read_text())["inputs"][0]
+    assert row["mean_error_mm"] is not None and any("NaN" in w for w in row["warnings"])

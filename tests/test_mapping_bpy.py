@@ -85,13 +85,13 @@ def test_generated_rigs_map_to_the_same_bones_without_names(skeleton, names, res
 
 
 @pytest.mark.parametrize("skeleton", [H36M, CMU], ids=["h36m", "cmu"])
-def test_the_skeleton_is_the_one_the_rig_covers_best(skeleton):
+def test_the_skeleton_is_the_preferred_one_unless_a_stored_mapping_says_otherwise(skeleton):
     obj = build_rig(skeleton, rest="t")
     anonymise(obj)
-    assert mapping.skeleton_for(obj.data) == skeleton.name
     other = "cmu" if skeleton is H36M else "h36m"
-    mapping.mapping_for(obj.data, other)  # a stored, complete mapping wins
-    assert mapping.skeleton_for(obj.data) == other
+    assert mapping.skeleton_for(obj.data, preferred=other) == other  # any humanoid maps both
+    mapping.mapping_for(obj.data, skeleton.name)  # a stored, complete mapping wins
+    assert mapping.skeleton_for(obj.data, preferred=other) == skeleton.name
 
 
 # ---- refusals ------------------------------------------------------------------------
@@ -141,7 +141,7 @@ def test_non_humanoids_are_refused(make, reason):
     with pytest.raises(mapping.MappingError, match="not a humanoid"):
         rig.bind(obj, H36M)
     with pytest.raises(mapping.MappingError, match="not a humanoid"):
-        mapping.skeleton_for(obj.data)
+        mapping.skeleton_for(obj.data, preferred="h36m")
     assert mapping.PROPERTY not in obj.data
 
 
