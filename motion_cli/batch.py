@@ -1,19 +1,29 @@
 """Headless batch predictions with rendered comparisons.
 
     python -m motion_cli.batch INPUT... --out DIR [--cut FRAME | --cut-fraction F]
-        [--horizon SECONDS] [--model NAME] [--mapping auto|PRESET] [--no-render]
+        [--horizon SECONDS] [--model NAME] [--baseline NAME]... [--mapping auto|PRESET]
+        [--engine workbench|eevee] [--size WxH] [--no-render]
     blender -b -P motion_cli/batch.py -- INPUT... --out DIR ...
 
 Inputs: ``.blend`` files (the first armature with an action is continued),
-``.bvh`` files (Blender's bundled importer, at the file's own frame rate), and
-data-set takes (H3.6M / CMU ``.txt`` or ``.txt.gz``, keyed at 25 fps onto a
-generated rig). For each input, under ``DIR/<input name>/``: ``result.blend``
-(the continued action and the ghost), ``comparison.mp4`` and ``strip.png``
-(Workbench; the prediction orange, the truth cyan), ``errors.json`` (per 25 Hz
-frame of the horizon: the model's and zero-velocity's error in canonical mm and
-in scene units) and ``errors.svg`` (error against horizon). Then
-``DIR/summary.json`` and ``DIR/summary.md`` over all inputs. A failing input is
-reported and the others go on; the exit status is 1 if any failed.
+``.bvh`` files (Blender's bundled importer, at the file's own frame rate) and
+data-set takes (H3.6M / CMU ``.txt`` or ``.txt.gz``, keyed at the data set's
+real rate onto a generated rig). BVH files and data-set takes are read only
+around the cut: the history the continuation reads, the horizon and the video's
+lead-in (a BVH through a trimmed copy, so a long take costs no more than a
+short one); their frame numbers stay those of the whole take.
+
+Each input gets a folder ``DIR/<name>/``, ``<name>`` being the file's name
+without its suffix, made unique within the batch by the folders above it
+(``a/walk.bvh``, ``b/walk.bvh`` -> ``a-walk``, ``b-walk``), then by its suffix,
+then by a count. In it: ``result.blend`` (saved before rendering: the continued
+action and the ghost), ``comparison.mp4`` and ``strip.png``
+(:mod:`motion_cli.render`), ``errors.json`` (per instant after the cut the
+model's and each baseline's error in canonical mm and scene units; ``null``
+where there is no finite truth), ``errors.svg`` and ``errors.png``. Then
+``DIR/summary.json``, ``DIR/summary.md`` and ``DIR/report.html`` over all
+inputs. A failing input is reported in one line and the others go on; the exit
+status is 1 if any failed, 2 if ``--out`` cannot be written (checked first).
 
 Scripts embedded in .blend files never run: files open with auto-run off.
 """
@@ -22,9 +32,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
+import tempfile
 import time
 import traceback
+from collections import Counter
+from dataclasses import dataclass
 from pathlib import Path
 
 if __package__ in (None, ""):  # run as a script: blender -b -P motion_cli/batch.py
@@ -33,11 +47,31 @@ if __package__ in (None, ""):  # run as a script: blender -b -P motion_cli/batch
 import bpy  # noqa: E402
 import numpy as np  # noqa: E402
 
-from blender_addon import ghost, mapping, session
-from motion_cli import render  # noqa: E402
+from blender_addon import ghost, mapping, session  # noqa: E402
+from motion_cli import plot, raster, render, report  # noqa: E402
+from motion_core.continuation import (  # noqa: E402
+    HISTORY_SECONDS,
+    ContinuationError,
+    ContinuationSettings,
+)
 
-DATASET_SUFFIXES = (".txt", ".txt.gz")
-STRIP_FRAMES = 5
+DATASET_SUFFIXES = (".txt.gz", ".txt")
+INPUT_SUFFIXES = (".blend", ".bvh", *DATASET_SUFFIXES)
+ZERO_VELOCITY = "zero-velocity"
+LEAD_IN_SECONDS = 0.5  # of the take before the cut in the video
+MAX_VIDEO_FPS = 30.0  # faster takes are shown every n-th frame
+MARGIN_FRAMES = 2  # read past the window's ends: instants between frames need both keys
+
+
+class InputError(ValueError):
+    """An input or option the batch cannot use; the message says why in one line."""
+
+
+def _size(text: str) -> tuple[int, int]:
+    match = re.fullmatch(r"(\d+)x(\d+)", text)
+    if not match or any(int(v) < 32 or int(v) % 2 for v in match.groups()):
+        raise argparse.ArgumentTypeError(f"{text!r}: give WIDTHxHEIGHT, even numbers of 32 or more")
+    return int(match[1]), int(match[2])
 
 
 def _arguments(argv: list[str] | None) -> argparse.Namespace:
@@ -62,36 +96,248 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
         help="cha, dgcn, zero-velocity, constant-velocity or a weights file",
     )
     parser.add_argument(
+        "--baseline",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="another model to measure and plot besides zero-velocity (repeatable)",
+    )
+    parser.add_argument(
         "--mapping", default="auto", help="auto, or a preset: canonical, mixamo, rigify"
     )
+    parser.add_argument("--engine", choices=render.ENGINES, default="workbench")
+    parser.add_argument(
+        "--size",
+        type=_size,
+        default=render.FRAME_SIZE,
+        metavar="WxH",
+        help=f"video frame size (default {render.FRAME_SIZE[0]}x{render.FRAME_SIZE[1]}); "
+        "the strip's panels are half of it",
+    )
     parser.add_argument("--no-render", action="store_true", help="skip the video and the strip")
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    wanted = dict.fromkeys([ZERO_VELOCITY, *args.baseline])
+    args.baselines = [name for name in wanted if name != args.model]
+    return args
+
+
+# ---- the output folder and the inputs' folders ---------------------------------
+def check_output_folder(out: Path) -> None:
+    """Make sure results can be written in ``out`` before any work is done."""
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out} is a file, not a folder: give a folder for the results")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=out, prefix=".write_check_"):
+            pass
+    except OSError as error:
+        raise InputError(
+            f"cannot write in --out {out}: {error.strerror or error}; give a folder you can "
+            "write to"
+        ) from None
+
+
+def input_stem(path: Path) -> str:
+    """The file's name without its input suffix: ``walk.v1.bvh`` -> ``walk.v1``."""
+    name = path.name
+    for suffix in INPUT_SUFFIXES:
+        if name.lower().endswith(suffix) and len(name) > len(suffix):
+            return name[: -len(suffix)]
+    return name
+
+
+def _readable(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip(".") or "input"
+
+
+def output_names(paths: list[Path]) -> list[str]:
+    """One folder name per input, unique within the batch and the same for the same
+    list: the stem; where stems clash across folders, as many of the folders above it
+    as tell them apart; where they clash within a folder, the suffix; then a count
+    (the same file given twice)."""
+    stems = [_readable(input_stem(p)) for p in paths]
+    folders = [tuple(map(_readable, p.resolve().parent.parts[1:])) for p in paths]
+    names = list(stems)
+
+    def clashing(across_folders: bool) -> list[int]:
+        """Inputs whose name another has (ignoring case, for file systems that do)."""
+        keys = [name.lower() for name in names]
+        return [
+            i
+            for i in range(len(names))
+            if any(
+                j != i and keys[j] == keys[i] and (folders[j] != folders[i] or not across_folders)
+                for j in range(len(names))
+            )
+        ]
+
+    for depth in range(1, max(map(len, folders), default=0) + 1):
+        for i in clashing(across_folders=True):
+            names[i] = "-".join([*folders[i][-depth:], stems[i]])
+    for i in clashing(across_folders=False):
+        suffix = paths[i].name[len(input_stem(paths[i])) :].lstrip(".")
+        names[i] = f"{names[i]}-{_readable(suffix.replace('.', '-'))}"
+    seen = Counter()
+    for i in clashing(across_folders=False):
+        seen[names[i].lower()] += 1
+        if seen[names[i].lower()] > 1:
+            names[i] = f"{names[i]}-{seen[names[i].lower()]}"
+    return names
+
+
+# ---- loading -------------------------------------------------------------------
+@dataclass(frozen=True)
+class CutChoice:
+    """Where to cut (a scene frame, else a fraction of the take) and what to read
+    around it (seconds before and after)."""
+
+    frame: int | None
+    fraction: float
+    before_seconds: float
+    after_seconds: float
+
+    def frame_in(self, first: float, last: float) -> int:
+        if self.frame is not None:
+            return int(self.frame)
+        return int(round(first + self.fraction * (last - first)))
+
+    def rows(self, cut: int, fps: float, count: int) -> slice:
+        """The rows of a take of ``count`` rows (row 0 at frame 1) to read."""
+        low = cut - 1 - int(np.ceil(self.before_seconds * fps)) - MARGIN_FRAMES
+        high = cut - 1 + int(np.ceil(self.after_seconds * fps)) + MARGIN_FRAMES
+        return slice(min(max(low, 0), count), min(max(high + 1, 0), count))
+
+
+def _window(choice: CutChoice | None, fps: float, count: int) -> tuple[int | None, slice]:
+    """-> (the cut, the rows to read) of a take of ``count`` rows; all rows without a choice."""
+    if choice is None:
+        return None, slice(0, count)
+    cut = choice.frame_in(1, count)
+    if not 1 <= cut <= count:
+        raise InputError(f"the cut (frame {cut}) is outside the take (frames 1-{count})")
+    return cut, choice.rows(cut, fps, count)
+
+
+@dataclass
+class BvhFile:
+    header: list[str]  # the hierarchy up to and including MOTION
+    frame_time_line: str
+    rows: list[str]  # the motion rows, one per frame
+    channels: int
+
+    @property
+    def fps(self) -> float:
+        return 1.0 / float(self.frame_time_line.split()[2])
+
+
+def read_bvh(path: Path) -> BvhFile:
+    """Check a BVH file's layout (not its numbers) and split it into header and rows;
+    raises :class:`InputError` saying what is wrong."""
+    lines = path.read_text(errors="replace").splitlines()
+    if not any(line.strip() for line in lines):
+        raise InputError("the file is empty")
+    if lines[0].strip().upper() != "HIERARCHY":
+        raise InputError("not a BVH file: it does not start with HIERARCHY")
+    motion = next((i for i, line in enumerate(lines) if line.strip().upper() == "MOTION"), None)
+    if motion is None or len(lines) < motion + 3:
+        raise InputError("truncated: the file ends before its MOTION header is complete")
+    frames, frame_time = lines[motion + 1].split(), lines[motion + 2].split()
+    if len(frames) != 2 or frames[0].lower() != "frames:" or not frames[1].isdigit():
+        raise InputError(f"line {motion + 2} should read 'Frames: N', not {lines[motion + 1]!r}")
+    try:
+        if len(frame_time) != 3 or float(frame_time[2]) <= 0:
+            raise ValueError
+    except ValueError:
+        raise InputError(
+            f"line {motion + 3} should read 'Frame Time: SECONDS', not {lines[motion + 2]!r}"
+        ) from None
+    hierarchy = [line.split() for line in lines[:motion]]
+    channels = sum(int(w[1]) for w in hierarchy if len(w) > 1 and w[0].upper() == "CHANNELS")
+    rows = [line for line in lines[motion + 3 :] if line.strip()]
+    complete = len(rows) - (bool(rows) and len(rows[-1].split()) != channels)
+    declared = int(frames[1])
+    if complete < declared:
+        raise InputError(
+            f"truncated: the header declares {declared} frames and the file holds {complete} "
+            f"complete ones; export it again or set 'Frames:' to {complete}"
+        )
+    if declared == 0:
+        raise InputError("the file holds no frames")
+    return BvhFile(lines[: motion + 1], lines[motion + 2], rows[:declared], channels)
+
+
+def _trimmed_bvh(take: BvhFile, rows: slice, path: Path) -> Path:
+    """Write ``take`` with only ``rows`` to ``path``, checking those rows' numbers."""
+    kept = take.rows[rows]
+    wrong = InputError(f"frames {rows.start + 1}-{rows.stop} are not {take.channels} numbers each")
+    try:
+        values = np.array([row.split() for row in kept], dtype=float)
+    except ValueError:
+        raise wrong from None
+    if values.shape[1:] != (take.channels,):
+        raise wrong
+    lines = [*take.header, f"Frames: {len(kept)}", take.frame_time_line, *kept]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _operator_reason(error: RuntimeError) -> str:
+    """An operator's error (a Python traceback for add-on operators) -> its last line."""
+    lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+    return re.sub(r"^Error:\s*", "", lines[-1]) if lines else type(error).__name__
+
+
+def _import_bvh(path: Path, choice: CutChoice | None) -> int | None:
+    """Import the rows of a BVH file around the cut through a trimmed copy (keyed at the
+    frames the whole file's import would give them); -> the cut."""
+    take = read_bvh(path)
+    cut, rows = _window(choice, take.fps, len(take.rows))
+    with tempfile.TemporaryDirectory(prefix="motion_bvh_") as folder:
+        trimmed = _trimmed_bvh(take, rows, Path(folder) / path.name)
+        try:
+            bpy.ops.import_anim.bvh(
+                filepath=str(trimmed),
+                frame_start=rows.start + 1,
+                update_scene_fps=True,
+                update_scene_duration=True,
+            )
+        except RuntimeError as error:
+            raise InputError(f"Blender's BVH importer failed: {_operator_reason(error)}") from None
+    scene = bpy.context.scene
+    scene.frame_start, scene.frame_end = rows.start + 1, rows.stop
+    return cut
+
+
+def _key_dataset_take(path: Path, choice: CutChoice | None) -> int | None:
+    from motion_core.datasets import ROW_RATE_HZ, SUBSAMPLE, read_text_rows
+    from motion_core.root_motion import rows_to_absolute
+    from motion_core.skeleton import skeleton_for_width
+    from sample_rigs.rigs import build_rig, key_take
+
+    rows = read_text_rows(path)[::SUBSAMPLE]
+    skeleton = skeleton_for_width(rows.shape[1])
+    fps = ROW_RATE_HZ[skeleton.name]
+    scene = bpy.context.scene
+    scene.render.fps, scene.render.fps_base = int(fps), 1.0
+    cut, window = _window(choice, fps, len(rows))
+    # The root is integrated over the whole take (its columns are relative), then cut.
+    absolute = rows_to_absolute(rows, skeleton)[window]
+    obj = build_rig(skeleton, name=input_stem(path))
+    key_take(obj, absolute, start_frame=window.start + 1, action_name=obj.name)
+    scene.frame_start, scene.frame_end = window.start + 1, window.stop
+    return cut
 
 
 def _safe_open(path: Path) -> None:
     """Open a .blend without running any script it carries."""
     bpy.context.preferences.filepaths.use_scripts_auto_execute = False
-    bpy.ops.wm.open_mainfile(filepath=str(path), load_ui=False, use_scripts=False)
+    try:
+        bpy.ops.wm.open_mainfile(filepath=str(path), load_ui=False, use_scripts=False)
+    except RuntimeError as error:
+        raise InputError(f"Blender cannot open it: {_operator_reason(error)}") from None
 
 
-def load_input(path: Path) -> bpy.types.Object:
-    """Open or import one input into a fresh scene; -> the armature to continue."""
-    name = path.name.lower()
-    if name.endswith(".blend"):
-        _safe_open(path)
-    else:
-        bpy.ops.wm.read_factory_settings(use_empty=True)
-        bpy.context.preferences.filepaths.use_scripts_auto_execute = False
-        if name.endswith(".bvh"):
-            bpy.ops.import_anim.bvh(
-                filepath=str(path), update_scene_fps=True, update_scene_duration=True
-            )
-        elif name.endswith(DATASET_SUFFIXES):
-            _key_dataset_take(path)
-        else:
-            raise session.ContinuationError(
-                f"{path.name}: not a .blend, .bvh or data-set .txt[.gz] file"
-            )
+def _armature_to_continue() -> bpy.types.Object:
     for obj in bpy.context.scene.objects:
         if (
             obj.type == "ARMATURE"
@@ -101,189 +347,301 @@ def load_input(path: Path) -> bpy.types.Object:
         ):
             bpy.context.view_layer.objects.active = obj
             return obj
-    raise session.ContinuationError(f"{path.name}: no armature with an action in it")
+    raise InputError("no armature with an action in it")
 
 
-def _key_dataset_take(path: Path) -> None:
-    from motion_core.datasets import SUBSAMPLE, read_text_rows
-    from motion_core.root_motion import rows_to_absolute
-    from motion_core.skeleton import skeleton_for_width
-    from sample_rigs.rigs import build_rig, key_take
+def load_take(path: Path, choice: CutChoice | None) -> tuple[bpy.types.Object, int | None]:
+    """Open or import one input into a fresh scene, BVH and data-set takes only
+    around the cut when ``choice`` is given; -> (the armature to continue, the cut).
+    Raises :class:`InputError` with a one-line reason."""
+    name = path.name.lower()
+    if not name.endswith(INPUT_SUFFIXES):
+        raise InputError("not a .blend, .bvh or data-set .txt[.gz] file")
+    if not path.is_file():
+        raise InputError(f"no such file (looked for {path.resolve()})")
+    if path.stat().st_size == 0:
+        raise InputError("the file is empty")
+    cut = None
+    if name.endswith(".blend"):
+        _safe_open(path)
+    else:
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        bpy.context.preferences.filepaths.use_scripts_auto_execute = False
+        if name.endswith(".bvh"):
+            cut = _import_bvh(path, choice)
+        else:
+            cut = _key_dataset_take(path, choice)
+    obj = _armature_to_continue()
+    if choice is not None and cut is None:
+        cut = choice.frame_in(*(float(f) for f in obj.animation_data.action.frame_range))
+    return obj, cut
 
-    rows = read_text_rows(path)[::SUBSAMPLE]
-    skeleton = skeleton_for_width(rows.shape[1])
-    scene = bpy.context.scene
-    scene.render.fps, scene.render.fps_base = 25, 1.0
-    obj = build_rig(skeleton, name=path.name.split(".")[0])
-    action = key_take(obj, rows_to_absolute(rows, skeleton), start_frame=1, action_name=obj.name)
-    scene.frame_start, scene.frame_end = 1, int(action.frame_range[1])
+
+def load_input(path: Path) -> bpy.types.Object:
+    """Open or import the whole of one input into a fresh scene; -> the armature."""
+    return load_take(path, None)[0]
 
 
-def _apply_mapping_preset(obj, preset: str, skeleton: str) -> None:
+# ---- the continuation ----------------------------------------------------------
+@dataclass
+class Measured:
+    """What the batch keeps of the model's continuation and the baselines' runs."""
+
+    model: str
+    skeleton: str
+    # name -> (seconds after the cut, error in canonical mm, in scene units) for each
+    # sample with a finite truth; the model first, then the baselines
+    errors: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
+    warnings: list[str]
+
+
+def _apply_mapping_preset(obj: bpy.types.Object, preset: str) -> None:
+    """Store the preset's mapping for the skeleton it maps best (every required joint,
+    then the most joints), so the continuation uses it; ``auto`` leaves detection to it."""
     if preset == "auto":
         return
-    if preset not in mapping.PRESETS[skeleton]:
-        raise session.ContinuationError(
-            f"no mapping preset {preset!r} for {skeleton}; use auto or one of "
-            f"{', '.join(sorted(mapping.PRESETS[skeleton]))}"
-        )
-    names = [b.name for b in obj.data.bones]
-    detected = mapping.detect_mapping(names, skeleton, presets=[preset])
-    mapping.validate_mapping(detected.joints, skeleton, names)
-    mapping.store_mapping(obj.data, skeleton, detected.joints)
+    names = [bone.name for bone in obj.data.bones]
+    found = {
+        skeleton: mapping.preset_mapping(names, skeleton, preset)
+        for skeleton, presets in mapping.PRESETS.items()
+        if preset in presets
+    }
+    if not found:
+        known = sorted({name for presets in mapping.PRESETS.values() for name in presets})
+        raise InputError(f"no mapping preset {preset!r}; use auto or one of {', '.join(known)}")
+    skeleton = max(found, key=lambda s: (not mapping.missing_required(found[s], s), len(found[s])))
+    mapping.validate_mapping(found[skeleton], skeleton, names)
+    mapping.store_mapping(obj.data, skeleton, found[skeleton])
 
 
-def run_one(path: Path, args: argparse.Namespace) -> dict:
-    started = time.perf_counter()
-    obj = load_input(path)
-    scene = bpy.context.scene
-    skeleton = session.choose_skeleton(obj)
-    _apply_mapping_preset(obj, args.mapping, skeleton)
-    start, end = (float(f) for f in obj.animation_data.action.frame_range)
-    cut = (
-        args.cut if args.cut is not None else int(round(start + args.cut_fraction * (end - start)))
-    )
-    baseline = session.continue_armature(obj, scene, "zero-velocity", cut, args.horizon)
-    session.discard_continuation(obj)
-    result = session.continue_armature(obj, scene, args.model, cut, args.horizon)
-    out = args.out / path.name.split(".")[0]
-    out.mkdir(parents=True, exist_ok=True)
-    fps = scene.render.fps / scene.render.fps_base
-    steps = np.arange(1, 0 if result.error_mm is None else len(result.error_mm) + 1)
+def continue_take(obj, scene, args: argparse.Namespace, cut: int) -> Measured:
+    """Every call into :mod:`blender_addon.session`: run each baseline and take it back,
+    then continue with the model and leave that result in the scene."""
+    _apply_mapping_preset(obj, args.mapping)
+    runs = {}
+    for name in [*args.baselines, args.model]:
+        settings = ContinuationSettings(model=name, cut_frame=cut, horizon_seconds=args.horizon)
+        runs[name] = session.continue_armature(obj, scene, settings)
+        if name != args.model:
+            session.discard_continuation(obj)
+    result = runs.pop(args.model)
     errors = {
+        label: (np.asarray(run.error_seconds), np.asarray(run.error_mm),
+                np.asarray(run.error_scene))
+        for label, run in [(result.model, result), *runs.items()]
+        if run.error_mm is not None
+    }
+    return Measured(result.model, result.skeleton, errors, list(result.warnings))
+
+
+# ---- errors --------------------------------------------------------------------
+def common_instants(seconds: list[np.ndarray]) -> np.ndarray:
+    """The regular grid of instants (s after the cut) the samples lie on, gaps filled:
+    instants without a finite truth are left out of a run's samples."""
+    times = np.unique(np.round(np.concatenate(seconds or [np.zeros(0)]), 6))
+    if not len(times):
+        return times
+    step = float(np.median(np.diff(times))) if len(times) > 1 else float(times[0])
+    return step * np.arange(1, int(round(times[-1] / step)) + 1)
+
+
+def on_grid(grid: np.ndarray, seconds: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Values at their instants -> values on ``grid`` (NaN where there is none)."""
+    out = np.full(len(grid), np.nan)
+    grid, seconds = np.round(grid, 6), np.round(seconds, 6)
+    index = np.minimum(np.searchsorted(grid, seconds), len(grid) - 1)
+    keep = (grid[index] == seconds) & np.isfinite(values)
+    out[index[keep]] = values[keep]
+    return out
+
+
+def _listed(values: np.ndarray) -> list[float | None]:
+    return [round(float(v), 4) if np.isfinite(v) else None for v in values]
+
+
+def _mean(values: np.ndarray) -> float | None:
+    finite = values[np.isfinite(values)]
+    return round(float(finite.mean()), 3) if len(finite) else None
+
+
+def errors_record(path: Path, measured: Measured, cut: int, fps: float) -> dict:
+    """errors.json's content: every series on one grid of instants after the cut."""
+    grid = common_instants([seconds for seconds, _, _ in measured.errors.values()])
+
+    def column(name: str, unit: int) -> list[float | None]:
+        if name not in measured.errors:
+            return [None] * len(grid)
+        seconds, *values = measured.errors[name]
+        return _listed(on_grid(grid, seconds, values[unit]))
+
+    baselines = [name for name in measured.errors if name != measured.model]
+    return {
         "input": str(path),
-        "model": result.model,
-        "skeleton": result.skeleton,
+        "model": measured.model,
+        "skeleton": measured.skeleton,
         "cut_frame": int(cut),
         "scene_fps": fps,
-        "frames": (cut + steps * fps / 25.0).round(4).tolist(),
-        "horizon_ms": (steps * 40).tolist(),
-        "model_error_mm": _listed(result.error_mm),
-        "model_error_scene": _listed(result.error_scene),
-        "zero_velocity_error_mm": _listed(baseline.error_mm),
-        "zero_velocity_error_scene": _listed(baseline.error_scene),
-        "warnings": result.warnings,
+        "frames": (cut + grid * fps).round(4).tolist(),
+        "horizon_ms": (grid * 1000).round(3).tolist(),
+        "model_error_mm": column(measured.model, 0),
+        "model_error_scene": column(measured.model, 1),
+        "baselines": {
+            name: {"error_mm": column(name, 0), "error_scene": column(name, 1)}
+            for name in baselines
+        },
+        "warnings": measured.warnings,
     }
-    (out / "errors.json").write_text(json.dumps(errors, indent=2) + "\n")
-    if result.error_mm is not None:
-        (out / "errors.svg").write_text(error_plot(errors))
-    if not args.no_render:
-        last = int(np.ceil(cut + args.horizon * fps))
-        frames = np.arange(max(int(start), int(cut - 0.5 * fps)), last + 1)
-        render.setup_scene(scene, obj, ghost.ghost_of(obj), frames)
-        render.render_strip(
-            scene, np.linspace(cut, last, STRIP_FRAMES).round().astype(int), out / "strip.png"
-        )
-        render.render_video(scene, frames, out / "comparison.mp4")
+
+
+def _series(errors: dict) -> list[tuple[str, np.ndarray]]:
+    """(label, mm with NaN for missing) for the model then each baseline."""
+
+    def array(values):
+        return np.array([np.nan if v is None else v for v in values], dtype=float)
+
+    return [(errors["model"], array(errors["model_error_mm"]))] + [
+        (name, array(columns["error_mm"])) for name, columns in errors["baselines"].items()
+    ]
+
+
+def error_at(errors: dict, frame: float) -> float | None:
+    """The model's error at a scene frame, interpolated between its instants (zero at the
+    cut); None before the cut, past the last instant or next to a missing one."""
+    frames = np.array([errors["cut_frame"], *errors["frames"]], dtype=float)
+    values = np.array([0.0, *_series(errors)[0][1]])
+    if frame < frames[0] or frame > frames[-1]:
+        return None
+    value = float(np.interp(frame, frames, values))
+    return value if np.isfinite(value) else None
+
+
+def captions(errors: dict, fps: float, frame: int) -> list[str]:
+    """A frame's two label lines: time after the cut and scene frame; the error."""
+    cut = errors["cut_frame"]
+    when = "the cut" if frame == cut else f"{(frame - cut) / fps:+.2f} s"
+    error = error_at(errors, frame)
+    if frame < cut:
+        measure = "observed"
+    elif error is None:
+        measure = "error: no truth"
+    else:
+        measure = f"error {error:.0f} mm"
+    return [f"{when}  ·  frame {frame}", measure]
+
+
+# ---- one input -----------------------------------------------------------------
+def render_comparison(obj, scene, args, errors: dict, title: str, out: Path) -> None:
+    fps = scene.render.fps / scene.render.fps_base
+    cut = errors["cut_frame"]
+    start = float(obj.animation_data.action.frame_range[0])
+    step = max(1, int(round(fps / MAX_VIDEO_FPS)))
+    before = min(int(LEAD_IN_SECONDS * fps) // step, int((cut - start) // step))
+    after = int(np.floor(args.horizon * fps / step + 1e-6))
+    video = cut + step * np.arange(-before, after + 1)
+    strip = np.unique(np.linspace(cut, video[-1], render.STRIP_PANELS).round().astype(int))
+    shadow = ghost.ghost_of(obj)
+    stage = render.stage_comparison(
+        scene, obj, shadow, np.union1d(video, strip), cut, args.engine, args.size
+    )
+    legend = render.legend_entries(errors["model"], shadow is not None)
+    render.render_comparison(
+        stage, video, strip, lambda frame: captions(errors, fps, frame), legend, title, out,
+        fps / step,
+    )
+
+
+def run_one(path: Path, name: str, args: argparse.Namespace) -> dict:
+    started = time.perf_counter()
+    before = max(HISTORY_SECONDS, LEAD_IN_SECONDS)
+    choice = CutChoice(args.cut, args.cut_fraction, before, args.horizon)
+    obj, cut = load_take(path, choice)
+    scene = bpy.context.scene
+    measured = continue_take(obj, scene, args, cut)
+    out = args.out / name
+    out.mkdir(parents=True, exist_ok=True)
+    fps = scene.render.fps / scene.render.fps_base
+    errors = errors_record(path, measured, cut, fps)
+    (out / "errors.json").write_text(json.dumps(errors, indent=2, allow_nan=False) + "\n")
+    if errors["horizon_ms"]:
+        series = _series(errors)
+        (out / "errors.svg").write_text(plot.error_svg(errors["horizon_ms"], series))
+        raster.save_png(plot.error_png(errors["horizon_ms"], series), out / "errors.png")
+    (out / "result.blend").unlink(missing_ok=True)  # a rerun leaves no .blend1 backup
     bpy.ops.wm.save_as_mainfile(filepath=str(out / "result.blend"), copy=True)
+    if not args.no_render:
+        title = f"{path.name}: {measured.model} after frame {cut}"
+        render_comparison(obj, scene, args, errors, title, out)
+    model_series, *baseline_series = _series(errors)
     return {
         "input": str(path),
         "status": "ok",
-        "model": result.model,
+        "folder": name,
+        "model": measured.model,
         "cut_frame": int(cut),
-        "mean_error_mm": _mean(result.error_mm),
-        "zero_velocity_mean_error_mm": _mean(baseline.error_mm),
+        "mean_error_mm": _mean(model_series[1]),
+        "baseline_mean_error_mm": {label: _mean(v) for label, v in baseline_series},
+        "warnings": measured.warnings,
         "seconds": round(time.perf_counter() - started, 2),
         "outputs": str(out),
     }
 
 
-def _listed(values) -> list[float] | None:
-    return None if values is None else [round(float(v), 4) for v in values]
-
-
-def _mean(values) -> float | None:
-    return None if values is None else round(float(np.mean(values)), 3)
-
-
-def error_plot(errors: dict, width: int = 480, height: int = 300) -> str:
-    """Error against horizon for the model and zero-velocity, as an SVG."""
-    series = [
-        ("model_error_mm", "#f07000", errors["model"]),
-        ("zero_velocity_error_mm", "#555555", "zero-velocity"),
-    ]
-    horizon = np.asarray(errors["horizon_ms"], dtype=float)
-    top = max(max(errors[k] or [0]) for k, _, _ in series) * 1.1 or 1.0
-    left, bottom = 50, height - 35
-
-    def x(ms):
-        return left + (width - left - 15) * ms / horizon[-1]
-
-    def y(mm):
-        return bottom - (bottom - 15) * mm / top
-
-    middle = height / 2
-    parts = [
-        f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" '
-        'font-family="sans-serif" font-size="11">',
-        f'<line x1="{left}" y1="{bottom}" x2="{width - 10}" y2="{bottom}" stroke="black"/>',
-        f'<line x1="{left}" y1="{bottom}" x2="{left}" y2="10" stroke="black"/>',
-        f'<text x="{width / 2}" y="{height - 5}" text-anchor="middle">horizon (ms)</text>',
-        f'<text x="12" y="{middle}" transform="rotate(-90 12 {middle})" '
-        'text-anchor="middle">MPJPE (mm)</text>',
-    ]
-    for ms in (horizon[0], horizon[len(horizon) // 2], horizon[-1]):
-        parts.append(
-            f'<text x="{x(ms):.1f}" y="{bottom + 14}" text-anchor="middle">{ms:.0f}</text>'
-        )
-    for value in (0, top / 2, top / 1.1):
-        parts.append(
-            f'<text x="{left - 4}" y="{y(value) + 4:.1f}" text-anchor="end">{value:.0f}</text>'
-        )
-    for i, (key, colour, label) in enumerate(series):
-        points = " ".join(
-            f"{x(ms):.1f},{y(mm):.1f}" for ms, mm in zip(horizon, errors[key], strict=True)
-        )
-        parts.append(
-            f'<polyline points="{points}" fill="none" stroke="{colour}" stroke-width="2"/>'
-        )
-        parts.append(f'<text x="{left + 10}" y="{22 + 14 * i}" fill="{colour}">{label}</text>')
-    parts.append("</svg>")
-    return "\n".join(parts) + "\n"
-
-
 def summary_markdown(rows: list[dict]) -> str:
-    lines = ["# Batch continuation summary", "",
-             "| input | status | model | cut | mean error (mm) | zero-velocity (mm) | seconds |",
-             "|---|---|---|---|---|---|---|"]  # fmt: skip
+    baselines = list(dict.fromkeys(b for r in rows for b in r.get("baseline_mean_error_mm", {})))
+    head = ["input", "status", "model", "cut", "mean error (mm)"]
+    head += [f"{b} (mm)" for b in baselines] + ["seconds", "folder"]
+    lines = ["# Batch continuation summary", "", "| " + " | ".join(head) + " |"]
+    lines.append("|" + "---|" * len(head))
     for row in rows:
+        name = Path(row["input"]).name
         if row["status"] == "ok":
-            cells = (row["model"], row["cut_frame"], row["mean_error_mm"],
-                     row["zero_velocity_mean_error_mm"], row["seconds"])  # fmt: skip
-            lines.append(
-                f"| {Path(row['input']).name} | ok | " + " | ".join(map(str, cells)) + " |"
-            )
+            means = [row["baseline_mean_error_mm"].get(b) for b in baselines]
+            cells = [name, "ok", row["model"], row["cut_frame"], row["mean_error_mm"], *means]
+            cells += [row["seconds"], row["folder"]]
+            lines.append("| " + " | ".join("-" if c is None else str(c) for c in cells) + " |")
         else:
-            lines.append(f"| {Path(row['input']).name} | failed: {row['error']} | | | | | |")
+            lines.append(f"| {name} | failed: {row['error']} |" + " |" * (len(head) - 2))
     return "\n".join(lines) + "\n"
+
+
+def _one_line(error: Exception) -> str:
+    if isinstance(error, RuntimeError):
+        return _operator_reason(error)
+    text = str(error).strip()
+    return text.splitlines()[0] if text else type(error).__name__
 
 
 def main(argv: list[str] | None = None) -> int:
     args = _arguments(argv)
-    args.out.mkdir(parents=True, exist_ok=True)
+    try:
+        check_output_folder(args.out)
+    except InputError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
     rows = []
-    for i, path in enumerate(args.inputs, start=1):
-        print(f"[{i}/{len(args.inputs)}] {path.name} ...", flush=True)
+    names = output_names(args.inputs)
+    for i, (path, name) in enumerate(zip(args.inputs, names, strict=True), start=1):
+        print(f"[{i}/{len(args.inputs)}] {path} -> {name}/ ...", flush=True)
         try:
-            rows.append(run_one(path, args))
+            rows.append(run_one(path, name, args))
             print(
                 f"[{i}/{len(args.inputs)}] {path.name}: mean error {rows[-1]['mean_error_mm']} mm",
                 flush=True,
             )
         except Exception as error:  # one bad input must not stop the batch
-            message = str(error).splitlines()[0] if str(error) else type(error).__name__
-            rows.append({"input": str(path), "status": "failed", "error": message})
-            print(
-                f"[{i}/{len(args.inputs)}] {path.name}: FAILED: {message}",
-                file=sys.stderr,
-                flush=True,
-            )
-            if not isinstance(error, session.ContinuationError):
+            reason = _one_line(error)
+            rows.append({"input": str(path), "status": "failed", "folder": name, "error": reason})
+            print(f"[{i}/{len(args.inputs)}] {path.name}: FAILED: {reason}", file=sys.stderr,
+                  flush=True)
+            if not isinstance(error, InputError | ContinuationError | mapping.MappingError):
                 traceback.print_exc()
-    (args.out / "summary.json").write_text(json.dumps({"inputs": rows}, indent=2) + "\n")
+    (args.out / "summary.json").write_text(
+        json.dumps({"inputs": rows}, indent=2, allow_nan=False) + "\n"
+    )
     (args.out / "summary.md").write_text(summary_markdown(rows))
+    (args.out / "report.html").write_text(report.report_html(rows, args.out))
     failed = sum(row["status"] != "ok" for row in rows)
-    print(f"{len(rows) - failed} done, {failed} failed; summary in {args.out / 'summary.md'}")
+    print(f"{len(rows) - failed} done, {failed} failed; report in {args.out / 'report.html'}")
     return 1 if failed else 0
 
 

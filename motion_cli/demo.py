@@ -1,26 +1,32 @@
 """The README's main job: continue a generated walk in Blender and compare with the truth.
 
     python -m motion_cli.demo [--take PATH] [--out DIR] [--model NAME] [--no-render]
+        [--images DIR]
 
-Without ``--take`` it builds the embedded default: an H3.6M-skeleton rig with a
-6 s keyframed walk cycle the project generates (no data set needed), saved as
-``DIR/walk.blend``. It then runs the batch pipeline on it (or on the given
-.blend, .bvh or data-set file): cut at 4 s (60 % of a given take), predict 1 s
-with the model, key it into a new action, add the ghost, render the comparison,
-and print the error table against zero-velocity.
+Without ``--take`` it builds the embedded defaults (no data set needed): an
+H3.6M-skeleton rig with a 6 s keyframed walk cycle the project generates, saved
+as ``DIR/walk.blend``, and the same rig and walk wearing a generated skinned
+body (:mod:`motion_cli.body`), saved as ``DIR/walk_character.blend``. It then
+runs the batch pipeline on them (or on the given .blend, .bvh or data-set
+file): cut at 4 s (60 % of a given take), predict 1 s with the model, key it
+into a new action, add the ghost, render the comparison, and print the error
+table against zero-velocity. ``--images DIR`` copies the strips there as the
+README's pictures: ``comparison_strip.png`` (the bare rig) and
+``comparison_character.png`` (the body).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import sys
 import time
 from pathlib import Path
 
 import bpy
 
-from motion_cli import batch
+from motion_cli import batch, body
 from motion_core import runtime
 from motion_core.continuation import MODEL_FAMILIES
 from motion_core.protocol import HORIZONS_MS
@@ -29,6 +35,7 @@ from motion_core.sample_takes import walk_cycle
 from motion_core.skeleton import H36M
 
 WALK_SECONDS, CUT_SECONDS = 6.0, 4.0
+PICTURES = {"walk": "comparison_strip.png", "walk_character": "comparison_character.png"}
 
 
 def default_model(skeleton: str = "h36m") -> str:
@@ -40,7 +47,8 @@ def default_model(skeleton: str = "h36m") -> str:
     return "constant-velocity"
 
 
-def build_walk(path: Path) -> Path:
+def build_walk(path: Path, with_body: bool = False) -> Path:
+    """The generated walk on a generated rig (with a skinned body) saved as ``path``."""
     from sample_rigs.rigs import build_rig, key_take
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
@@ -50,6 +58,8 @@ def build_walk(path: Path) -> Path:
     action = key_take(
         obj, rows_to_absolute(walk_cycle(H36M, WALK_SECONDS), H36M), action_name="walk"
     )
+    if with_body:
+        body.add_body(obj)
     scene.frame_start, scene.frame_end = 1, int(action.frame_range[1])
     path.parent.mkdir(parents=True, exist_ok=True)
     bpy.ops.wm.save_as_mainfile(filepath=str(path))
@@ -57,21 +67,20 @@ def build_walk(path: Path) -> Path:
 
 
 def error_table(errors: dict) -> str:
-    horizon = errors["horizon_ms"]
+    """The model's and zero-velocity's error at the standard horizons the run reached."""
+    horizon = [round(ms) for ms in errors["horizon_ms"]]
     shown = [ms for ms in HORIZONS_MS if ms in horizon]
     rows = [
-        ("zero-velocity", errors["zero_velocity_error_mm"]),
+        ("zero-velocity", errors["baselines"]["zero-velocity"]["error_mm"]),
         (errors["model"], errors["model_error_mm"]),
     ]
-    lines = ["| model | " + " | ".join(f"{ms} ms" for ms in shown) + " | mean |",
-             "|---|" + "---|" * (len(shown) + 1)]  # fmt: skip
+    lines = ["| model | " + " | ".join(f"{ms} ms" for ms in shown) + " | mean |"]
+    lines.append("|---|" + "---|" * (len(shown) + 1))
     for name, values in rows:
         picked = [values[horizon.index(ms)] for ms in shown]
-        lines.append(
-            f"| {name} | "
-            + " | ".join(f"{v:.1f}" for v in picked)
-            + f" | {sum(values) / len(values):.1f} |"
-        )
+        finite = [v for v in values if v is not None]
+        cells = ["-" if v is None else f"{v:.1f}" for v in picked]
+        lines.append(f"| {name} | " + " | ".join(cells) + f" | {sum(finite) / len(finite):.1f} |")
     return "\n".join(lines)
 
 
@@ -85,29 +94,40 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("demo_out"))
     parser.add_argument("--model", help="default: the shipped DGCN (else CHA) weights")
     parser.add_argument("--no-render", action="store_true")
+    parser.add_argument("--images", type=Path, help="copy the generated walks' strips here")
     args = parser.parse_args(argv)
     started = time.perf_counter()
     model = args.model or default_model()
     if args.take is None:
-        source = build_walk(args.out / "walk.blend")
+        sources = [build_walk(args.out / "walk.blend"),
+                   build_walk(args.out / "walk_character.blend", with_body=True)]
         cut = ["--cut", str(int(CUT_SECONDS * 25) + 1)]
     else:
-        source, cut = args.take, ["--cut-fraction", "0.6"]
-    batch_args = [str(source), "--out", str(args.out), "--model", model, "--horizon", "1.0", *cut]
+        sources, cut = [args.take], ["--cut-fraction", "0.6"]
+    batch_args = [*map(str, sources), "--out", str(args.out), "--model", model,
+                  "--horizon", "1.0", *cut]
     code = batch.main(batch_args + (["--no-render"] if args.no_render else []))
     if code:
         print((args.out / "summary.md").read_text())
         return code
-    result = args.out / source.name.split(".")[0]
-    errors = json.loads((result / "errors.json").read_text())
+    folders = [args.out / name for name in batch.output_names(sources)]
+    errors = json.loads((folders[0] / "errors.json").read_text())
     print(
-        f"\n{source.name}: cut at frame {errors['cut_frame']}, 1 s predicted with {errors['model']}"
+        f"\n{sources[0].name}: cut at frame {errors['cut_frame']}, 1 s predicted with "
+        f"{errors['model']}"
     )
     print("Joint-position error (MPJPE, mm of the canonical skeleton) against the truth:\n")
     print(error_table(errors))
-    print(f"\nOutputs in {result}: result.blend, errors.json, errors.svg"
-          + ("" if args.no_render else ", comparison.mp4, strip.png")
-          + f"  ({time.perf_counter() - started:.0f} s)")  # fmt: skip
+    if args.images is not None and args.take is None and not args.no_render:
+        args.images.mkdir(parents=True, exist_ok=True)
+        for folder in folders:
+            shutil.copyfile(folder / "strip.png", args.images / PICTURES[folder.name])
+        print(f"\nPictures in {args.images}: {', '.join(PICTURES.values())}")
+    outputs = "result.blend, errors.json, errors.svg, errors.png"
+    if not args.no_render:
+        outputs += ", comparison.mp4, strip.png"
+    print(f"\nOutputs in {', '.join(map(str, folders))}: {outputs}; {args.out / 'report.html'}"
+          f"  ({time.perf_counter() - started:.0f} s)")
     return 0
 
 

@@ -58,12 +58,12 @@ def test_batch_runs_every_input_and_reports_failures(data_root, tmp_path):
     summary = json.loads((out / "summary.json").read_text())["inputs"]
     assert [row["status"] for row in summary] == ["ok", "failed", "ok", "ok"]
     assert "matches no skeleton" in summary[1]["error"]
-    for name, skeleton in (("walker", "h36m"), ("cmu_walk", "cmu"), ("eating_2", "h36m")):
+    # A baseline brings no skeleton of its own: every rig maps to the default, H3.6M.
+    for name in ("walker", "cmu_walk", "eating_2"):
         errors = json.loads((out / name / "errors.json").read_text())
-        rows = 10 if skeleton == "h36m" else 24  # 0.4 s at the data set's rate
-        assert errors["skeleton"] == skeleton and len(errors["model_error_mm"]) == rows
+        assert errors["skeleton"] == "h36m" and len(errors["model_error_mm"]) == 10  # 0.4 s
         zero = errors["baselines"]["zero-velocity"]
-        assert len(errors["frames"]) == len(zero["error_scene"]) == rows
+        assert len(errors["frames"]) == len(zero["error_scene"]) == 10
         assert errors["frames"][0] > errors["cut_frame"]
         for output in ("result.blend", "errors.svg", "errors.png"):
             assert (out / name / output).is_file()
