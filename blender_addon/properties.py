@@ -46,6 +46,11 @@ class MotionSettings(bpy.types.PropertyGroup):
         default="history-if-periodic",
         description="How a continuation goes on past the model's first second",
     )
+    remove_drift: bpy.props.BoolProperty(
+        name="Remove model drift", default=True,
+        description="Take away what the model would do with a motionless take (its pull "
+        "towards the poses it was trained on): takes from elsewhere stay themselves",
+    )
     pad_history: bpy.props.BoolProperty(
         name="Pad short history", default=False,
         description="When the take is shorter than the model needs, repeat its first pose (warns)",
@@ -70,6 +75,7 @@ class MotionSettings(bpy.types.PropertyGroup):
             horizon_seconds=self.horizon_seconds(scene), root_motion=self.root_motion,
             blend_seconds=self.blend_seconds, skeleton=self.skeleton,
             pad_history=self.pad_history, long_method=self.long_method,
+            remove_drift=self.remove_drift,
         )
 
 

@@ -174,7 +174,7 @@ def predict_steps(plan: Plan):
         plan.history, plan.predictor, plan.horizon,
         blend_rows=int(round(plan.settings.blend_seconds * plan.clock.rate_hz)),
         root=plan.settings.root_motion, rate_hz=plan.clock.rate_hz,
-        long_method=plan.settings.long_method,
+        long_method=plan.settings.long_method, remove_drift=plan.settings.remove_drift,
     )
 
 

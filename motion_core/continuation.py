@@ -56,6 +56,10 @@ ROOT_MODES = ("continue", "in_place")
 # The window the root's speed and turn rate come from: about two gait cycles, so the
 # pelvis's own sway from step to step (10-20 degrees of yaw) is not taken for a turn.
 ROOT_HISTORY_SECONDS = 2.0
+# A walk that turns keeps turning; a body that turns on the spot (a kick, a spin) is
+# moving, not walking a curve: the turn goes on in full from the upper ground speed,
+# not at all below the lower one.
+TURN_SPEEDS_MM_S = (100.0, 300.0)
 MAX_HORIZON_SECONDS = 60.0
 MAX_BLEND_SECONDS = 1.0
 HISTORY_SECONDS = 2.0  # what the add-on reads before the cut (CHA reads this much)
@@ -155,6 +159,7 @@ class ContinuationSettings:
     skeleton: str = "AUTO"  # or a skeleton name: which canonical skeleton to map to
     pad_history: bool = False  # repeat the first pose where the take is shorter than needed
     long_method: str = "history-if-periodic"  # one of LONG_METHODS
+    remove_drift: bool = True  # see without_drift
 
     def __post_init__(self):
         cut, horizon = self.cut_frame, self.horizon_seconds
@@ -210,10 +215,11 @@ def _turn_ground(xz: np.ndarray, yaw: np.ndarray) -> np.ndarray:
 
 def continue_root(
     observed: tuple[np.ndarray, np.ndarray], predicted: tuple[np.ndarray, np.ndarray] | None,
-    mode: str, recent_rows: int, horizon: int | None = None,
+    mode: str, rate_hz: float, horizon: int | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The root trajectory after the cut: heading and ground position by ``mode`` (from
-    the last ``recent_rows`` observed rows); tilt and height from the prediction, the
+    the last :data:`ROOT_HISTORY_SECONDS` of rows at ``rate_hz``; a turn goes on only
+    while the root travels, :data:`TURN_SPEEDS_MM_S`); tilt and height from the prediction, the
     height kept within what the history visited plus :data:`HEIGHT_MARGIN_MM`, or, for
     a model that does not predict the root (``predicted`` None), as they were at the cut
     for ``horizon`` rows.
@@ -230,7 +236,7 @@ def continue_root(
     horizon = len(pred_positions)
     steps = np.arange(1, horizon + 1, dtype=np.float64)
     yaw_last = heading(obs_rotations[-1])
-    recent = slice(-max(2, recent_rows), None)
+    recent = slice(-max(2, int(round(ROOT_HISTORY_SECONDS * rate_hz))), None)
     if mode == "continue" and len(obs_positions) >= 2:
         yaws = np.unwrap(heading(obs_rotations[recent]))
         turn_rate = np.polyfit(np.arange(len(yaws)), yaws, 1)[0]  # the trend, not the sway
@@ -238,7 +244,9 @@ def continue_root(
         # turning walk keeps curving while its heading keeps turning.
         ground_steps = np.diff(obs_positions[recent][:, [0, 2]], axis=0)
         step_local = _turn_ground(ground_steps, -yaws[1:]).mean(0)
-        yaw_path = yaw_last + turn_rate * steps
+        low, high = TURN_SPEEDS_MM_S
+        travelling = np.clip((np.linalg.norm(step_local) * rate_hz - low) / (high - low), 0, 1)
+        yaw_path = yaw_last + travelling * turn_rate * steps
         ground_steps = _turn_ground(np.broadcast_to(step_local, (horizon, 2)), yaw_path)
         ground = obs_positions[-1, [0, 2]] + np.cumsum(ground_steps, axis=0)
     else:
@@ -326,6 +334,32 @@ def joint_columns(joints: np.ndarray) -> np.ndarray:
     return (3 + 3 * np.asarray(joints)[:, None] + np.arange(3)).ravel()
 
 
+def without_drift(predicted: np.ndarray, observed: np.ndarray, predictor) -> np.ndarray:
+    """Take away what the predictor does with a motionless history: its answer to the
+    last observed row held still is a drift of each joint that does not depend on the
+    motion (a pull towards its training data's poses), undone joint by joint.
+    (H, W), (T, W) -> (H, W).
+
+    Measured on the real-take corpus (benchmarks/real_takes.py, dgcn-h36m, 14 takes,
+    1 s): the mean ratio to holding the last pose went from 1.20 / 1.36 at 400 ms / 1 s
+    to 0.92 / 1.00, the worst take from 5.61 (an idle) to 1.39; on the H3.6M protocol
+    it costs 0-3 % (MPJPE 14.5 30.0 58.3 70.0 mm at 80-400 ms against 14.9 30.1 58.0
+    69.2)."""
+    still = np.repeat(observed[-1:], len(observed), axis=0)
+    drifted = predictor.predict(still, len(predicted))
+    joints = (observed.shape[-1] - 3) // 3
+
+    def rotations(rows: np.ndarray) -> np.ndarray:  # (..., W) -> (..., J, 3, 3)
+        return expmap_to_rotmat(rows[..., 3:].reshape(rows.shape[:-1] + (joints, 3)))
+
+    drift = rotations(drifted) @ rotations(observed[-1]).swapaxes(-1, -2)
+    out = predicted.copy()
+    out[:, 6:] = rotmat_to_expmap(drift.swapaxes(-1, -2) @ rotations(predicted))[:, 1:].reshape(
+        len(predicted), -1
+    )
+    return out
+
+
 def _global_root(motion: CanonicalMotion) -> tuple[np.ndarray, np.ndarray]:
     """The root trajectory of canonical motion: (T, 3) mm, (T, 3, 3) column form."""
     return motion.root_positions, expmap_to_rotmat(motion.expmaps[:, 0]).swapaxes(-1, -2)
@@ -334,6 +368,7 @@ def _global_root(motion: CanonicalMotion) -> tuple[np.ndarray, np.ndarray]:
 def continue_motion_steps(
     history: CanonicalMotion, predictor, horizon: int, blend_rows: int = 3,
     root: str = "continue", rate_hz: float = 25.0, long_method: str = "history-if-periodic",
+    remove_drift: bool = True,
 ):
     """Continue ``history`` (T rows at ``rate_hz``, absolute root, the last at the cut)
     by ``horizon`` rows; past the model's first second as ``long_method`` says. A
@@ -355,6 +390,8 @@ def continue_motion_steps(
     except runtime.WeightsError as error:  # a model whose weights predict NaN
         raise ContinuationError(f"cannot use the weights file: {error}") from None
     predicted = np.asarray(predicted, dtype=np.float64)
+    if remove_drift:
+        predicted = without_drift(predicted, model_rows, predictor)
     predicted[:, joint_columns(held)] = rows[-1, joint_columns(held)]  # the take's own pose
     method = predictor.name
     if (
@@ -374,10 +411,7 @@ def continue_motion_steps(
             start_position=observed_root[0][-1], start_rotation=observed_root[1][-1],
         )
         predicted_root = (positions[1:], rotations[1:])
-    positions, rotations = continue_root(
-        observed_root, predicted_root, root, int(round(ROOT_HISTORY_SECONDS * rate_hz)),
-        horizon,
-    )
+    positions, rotations = continue_root(observed_root, predicted_root, root, rate_hz, horizon)
     expmaps = predicted[:, 3:].reshape(len(predicted), -1, 3)
     expmaps[:, 0] = rotmat_to_expmap(rotations.swapaxes(-1, -2))
     motion = CanonicalMotion(

@@ -40,9 +40,16 @@ def test_heading_of_a_yaw():
 def test_root_continues_speed_and_turning_rate():
     positions, rotations = turning_path()
     observed, truth = (positions[:50], rotations[:50]), (positions[50:], rotations[50:])
-    got_p, got_r = continue_root(observed, truth, "continue", 12)
+    got_p, got_r = continue_root(observed, truth, "continue", 25.0)
     np.testing.assert_allclose(np.unwrap(heading(got_r)), 0.02 * np.arange(50, 60), atol=1e-9)
     np.testing.assert_allclose(got_p, truth[0], atol=1e-6)
+
+
+def test_a_body_turning_on_the_spot_does_not_keep_spinning():
+    positions, rotations = turning_path(speed=0.0, turn_per_frame=0.05)  # a kick, a spin
+    _, got_r = continue_root((positions[:50], rotations[:50]),
+                             (positions[50:], rotations[50:]), "continue", 25.0)
+    np.testing.assert_allclose(heading(got_r), heading(rotations[49]), atol=1e-9)
 
 
 def test_root_in_place_stays_at_the_cut():
@@ -53,7 +60,7 @@ def test_root_in_place_stays_at_the_cut():
     np.testing.assert_allclose(got_p[:, [0, 2]], np.repeat(positions[49:50, [0, 2]], 10, 0))
     np.testing.assert_allclose(heading(got_r), 0.02 * 49, atol=1e-9)
     with pytest.raises(ValueError, match="root motion must be one of"):
-        continue_root((positions, rotations), (positions, rotations), "fly", 12)
+        continue_root((positions, rotations), (positions, rotations), "fly", 25.0)
 
 
 def test_predicted_height_stays_within_what_the_history_visited():
@@ -61,7 +68,7 @@ def test_predicted_height_stays_within_what_the_history_visited():
     sinking = positions[50:].copy()
     sinking[:, 1] = np.linspace(900.0, -9000.0, 10)  # a model drifting through the floor
     got_p, _ = continue_root((positions[:50], rotations[:50]), (sinking, rotations[50:]),
-                             "continue", 12)
+                             "continue", 25.0)
     assert got_p[:, 1].min() >= 900.0 - 100.0 - 1e-9
     assert got_p[0, 1] == sinking[0, 1]  # inside the range: untouched
 
@@ -208,3 +215,17 @@ def test_past_a_second_a_repeating_take_goes_on_with_its_own_cycle():
     np.testing.assert_allclose(handed.motion.expmaps[:25], plain.motion.expmaps[:25])
     short = continue_motion(history, predictor, 25)  # within the model's second: the model
     assert short.method == "dgcn-h36m"
+
+
+def test_a_motionless_take_stays_still_once_the_models_drift_is_removed():
+    motion = walk_motion(H36M)
+    still = CanonicalMotion(np.repeat(motion.root_positions[30:31], 50, 0),
+                            np.repeat(motion.expmaps[30:31], 50, 0))
+    predictor = runtime.load("dgcn-h36m")
+
+    def moved(result) -> float:  # largest joint rotation away from the held pose (rad)
+        return float(geodesic_angle(expmap_to_rotmat(result.motion.expmaps[:, 1:]),
+                                    expmap_to_rotmat(still.expmaps[-1:, 1:])).max())
+
+    assert moved(continue_motion(still, predictor, 25)) < 1e-6
+    assert moved(continue_motion(still, predictor, 25, remove_drift=False)) > 0.05
