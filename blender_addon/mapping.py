@@ -174,6 +174,37 @@ def _detected(bones: RigBones) -> humanoid.Humanoid | NotHumanoidError:
     return _DETECTED[key]
 
 
+# A pose that shows the structure once shows it for good: by bone names and parents.
+_POSED: dict[tuple, humanoid.Humanoid | None] = {}
+_SCANNED_POSES = 8
+
+
+def _detected_in_poses(armature, owner) -> humanoid.Humanoid | None:
+    """The structure read from the pose now, else from poses across the take (a run or
+    a kick may not show legs hanging below the spine at every frame); None if none does."""
+    bones = armature.bones
+    key = (tuple(b.name for b in bones), tuple(b.parent.name if b.parent else "" for b in bones))
+    if key in _POSED:
+        return _POSED[key]
+    found = _detected(rig_bones(armature, posed=True))
+    action = owner.animation_data.action if owner.animation_data else None
+    if isinstance(found, NotHumanoidError) and action is not None:
+        scene = bpy.context.scene
+        current = scene.frame_current, scene.frame_subframe
+        start, end = action.frame_range
+        try:
+            for frame in np.linspace(start, end, _SCANNED_POSES):
+                scene.frame_set(int(round(frame)))
+                found = _detected(rig_bones(armature, posed=True))
+                if not isinstance(found, NotHumanoidError):
+                    break
+            scene.frame_set(current[0], subframe=current[1])
+        except (AttributeError, RuntimeError):  # a panel's draw may not change frames
+            return None
+    _POSED[key] = None if isinstance(found, NotHumanoidError) else found
+    return _POSED[key]
+
+
 def detect_humanoid(armature: bpy.types.Armature) -> humanoid.Humanoid:
     """The humanoid roles of ``armature``'s bones; raises :class:`MappingError` (saying
     why) for a rig that is not a humanoid. Where the rest pose is no standing figure
@@ -182,10 +213,10 @@ def detect_humanoid(armature: bpy.types.Armature) -> humanoid.Humanoid:
     found = _detected(rig_bones(armature))
     owner = _owner(armature)
     if isinstance(found, NotHumanoidError) and owner is not None and owner.pose is not None:
-        posed = _detected(rig_bones(armature, posed=True))
-        if not isinstance(posed, NotHumanoidError):
+        posed = _detected_in_poses(armature, owner)
+        if posed is not None:
             note = (f"the rest pose is no standing figure ({found}); the structure was read "
-                    "from the current pose")
+                    "from the take's poses")
             return replace(posed, notes=(*posed.notes, note))
     if isinstance(found, NotHumanoidError):
         raise MappingError(

@@ -231,15 +231,16 @@ class _Tree:
         self.heads = bones.heads
         # Head to head from each bone's parent (0 for roots).
         offset = np.linalg.norm(self.heads - self.heads[np.maximum(self.parents, 0)], axis=1)
-        # Only a leaf's tail says where a chain ends, and formats without tails (glTF)
-        # import them at any length: a leaf reaches at most twice its parent's segment.
+        # Only a leaf's tail says where a chain ends (a bone with children reaches as
+        # far as they do), and formats without tails (glTF) import them at any length:
+        # a leaf reaches at most twice its parent's segment.
         vectors = bones.tails - bones.heads
         length = np.linalg.norm(vectors, axis=1)
         leaf = np.array([not c for c in self.children])
         limit = np.where(leaf & (offset > 0), 2.0 * offset, np.inf)
         scale = np.minimum(1.0, limit / np.maximum(length, 1e-12))
         self.tails = self.heads + vectors * scale[:, None]
-        self.reach = np.linalg.norm(self.tails - self.heads, axis=1)
+        self.reach = np.where(leaf, np.linalg.norm(self.tails - self.heads, axis=1), 0.0)
         self.main_child = np.full(len(bones.names), -1)
         for bone in reversed(bone_order(self.parents)):
             if self.children[bone]:
