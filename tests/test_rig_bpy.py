@@ -274,7 +274,7 @@ def test_a_bvh_resting_as_no_standing_figure_maps_from_its_pose(
     obj = bpy.context.view_layer.objects.active
     scene.frame_set(1)
     detected = mapping.detect_mapping(obj.data, skeleton.name)
-    assert any("current pose" in note for note in detected.notes)
+    assert any("the take's poses" in note for note in detected.notes)
     assert detected.joints == {j: j for j in skeleton.joint_names if not j.endswith("_end")}
     binding = rig.bind(obj, skeleton, detected.joints)
     assert binding.fit_error < rig.REST_FIT_LIMIT
