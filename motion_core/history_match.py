@@ -174,19 +174,13 @@ def _play_root(
     return rows[1:]
 
 
-def history_match(
-    observed: np.ndarray,
-    horizon: int,
-    rate_hz: float,
-    match_s: float = MATCH_S,
-    min_loop_s: float = MIN_LOOP_S,
-    blend_s: float = BLEND_S,
-) -> np.ndarray:
-    """:func:`continue_history` on every take of a batch. (..., T, W) -> (..., horizon, W)."""
+def history_match(observed: np.ndarray, horizon: int, rate_hz: float, **options) -> np.ndarray:
+    """:func:`continue_history` (the same keyword options) on every take of a batch.
+    (..., T, W) -> (..., horizon, W)."""
     observed = np.asarray(observed, dtype=np.float64)
     flat = observed.reshape((-1,) + observed.shape[-2:])
     out = np.stack(
-        [continue_history(take, horizon, rate_hz, match_s, min_loop_s, blend_s) for take in flat]
+        [continue_history(take, horizon, rate_hz, **options) for take in flat]
     )
     return out.reshape(observed.shape[:-2] + out.shape[-2:])
 

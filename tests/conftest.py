@@ -19,6 +19,21 @@ def data_root():
     return root
 
 
+@pytest.fixture
+def addon_scene():
+    """A factory-fresh Blender scene at 25 fps with the add-on registered (bpy tests)."""
+    import bpy
+
+    import blender_addon
+
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    blender_addon.register()
+    scene = bpy.context.scene
+    scene.render.fps, scene.render.fps_base = 25, 1.0
+    yield scene
+    blender_addon.unregister()
+
+
 def pytest_collection_modifyitems(items):
     """Tests in ``*_bpy.py`` modules drive the real bpy module: mark them, so the
     Blender 4.2 environment can run exactly those (``pytest -m bpy``)."""

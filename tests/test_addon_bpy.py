@@ -5,7 +5,6 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-import blender_addon  # noqa: E402
 from blender_addon import actions, mapping, session  # noqa: E402
 from blender_addon.ghost import GHOST_OF, ghost_of  # noqa: E402
 from motion_core import datasets  # noqa: E402
@@ -21,13 +20,8 @@ def settings(model="constant-velocity", cut=CUT, horizon=1.0, **more):
 
 
 @pytest.fixture
-def scene():
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    blender_addon.register()
-    scene = bpy.context.scene
-    scene.render.fps, scene.render.fps_base = 25, 1.0
-    yield scene
-    blender_addon.unregister()
+def scene(addon_scene):
+    return addon_scene
 
 
 @pytest.fixture

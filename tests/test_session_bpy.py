@@ -7,7 +7,6 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-import blender_addon  # noqa: E402
 from blender_addon import actions, session  # noqa: E402
 from motion_core.root_motion import rows_to_absolute  # noqa: E402
 from motion_core.sample_takes import walk_cycle  # noqa: E402
@@ -18,14 +17,9 @@ CUT = 76  # at 25 fps: 3 s of history, 1 s of truth after it
 
 
 @pytest.fixture
-def scene():
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    blender_addon.register()
-    scene = bpy.context.scene
-    scene.render.fps, scene.render.fps_base = 25, 1.0
-    scene.frame_set(CUT)
-    yield scene
-    blender_addon.unregister()
+def scene(addon_scene):
+    addon_scene.frame_set(CUT)
+    return addon_scene
 
 
 def walker(name="Walker", action=None):
