@@ -1,7 +1,7 @@
 """Long continuations: error, speed, foot sliding and rhythm of 4 s and 10 s predictions.
 
     .venv/bin/python benchmarks/long_horizon.py [--dataset h36m cmu]
-        [--models dgcn-h36m,cha-h36m,dgcn-cmu] [--windows 0-1,1-2,2-4,4-10]
+        [--models dgcn-h36m,cha-h36m,dgcn-cmu,cha-cmu] [--windows 0-1,1-2,2-4,4-10]
         [--observed 2] [--horizon 10] [--stride 60] [--out benchmarks/results/long_horizon]
 
 Test takes: H3.6M S5, every action with a file; CMU's test trials. A window is
@@ -60,7 +60,7 @@ from motion_core.protocol import copy_duplicate_joints
 from motion_core.root_motion import rows_to_trajectory
 from motion_core.skeleton import get_skeleton
 
-DEFAULT_MODELS = ("dgcn-h36m", "cha-h36m", "dgcn-cmu")
+DEFAULT_MODELS = ("dgcn-h36m", "cha-h36m", "dgcn-cmu", "cha-cmu")
 DEFAULT_WINDOWS = "0-1,1-2,2-4,4-10"
 SHORT_S = 4.0  # the shorter horizon reported
 SPEED_SUMMARIES = (

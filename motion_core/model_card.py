@@ -2,6 +2,7 @@
 
     python -m motion_core.model_card WEIGHTS [--curve RUN/curve.csv] [--out CARD.md]
         [--ablation OTHER.npz [--ablation-curve OTHER_RUN/curve.csv]]
+        [--long-horizon benchmarks/results/long_horizon/long_horizon_DATASET.json]
 
 The card evaluates the weights on the standard protocol (8 windows, every
 evaluable action: Euler angles, and MPJPE for H3.6M) beside zero-velocity and
@@ -11,6 +12,10 @@ and its missing files, the configuration, the steps, wall time and machine
 learning curve, and the licence. ``--ablation`` adds a table setting the
 model beside another run of the same data and metric (the residual GCN against
 the dense one): parameters, steps, wall time, best validation, protocol averages.
+``--long-horizon`` adds the model's long continuations from a
+``benchmarks/long_horizon.py`` run (the plain model, the add-on's default hand-over
+to the take's history where it repeats, and zero-velocity) with issue 14's
+criteria for 2-4 s.
 """
 
 from __future__ import annotations
@@ -140,6 +145,104 @@ def ablation_section(
     return lines + [""]
 
 
+DEFAULT_CONTINUATION = "{} → history if periodic"  # how long_horizon.py names the default
+LONG_HORIZON_DATA = {"h36m": "H3.6M S5, every action with a file", "cmu": "CMU's test trials"}
+CRITERIA_WINDOW = [2.0, 4.0]  # issue 14 judges long continuations 2-4 s after the cut
+MAX_ERROR_OVER_ZERO = 0.85  # MPJPE at most this fraction of zero-velocity's
+MIN_SPEED_OVER_TRUTH = 0.7  # joint speed at least this fraction of the truth's
+MAX_SLIDING_OVER_TRUTH = 1.5  # foot sliding at most this multiple of the truth's
+
+
+def _fixed(value: float | None, decimals: int) -> str:
+    return "–" if value is None else f"{value:.{decimals}f}"
+
+
+def _criteria_met(scores: dict, zero: dict, window: int) -> str:
+    """'meets 1 of 3 (MPJPE 180.3 mm: yes; ...)' for one predictor's benchmark scores."""
+    error, speed = scores["mpjpe"][window], scores["speed_ratio"][window]
+    sliding, truth_sliding = scores["sliding"]
+    checks = [
+        (
+            f"MPJPE {_fixed(error, 1)} mm",
+            error is not None and error <= MAX_ERROR_OVER_ZERO * zero["mpjpe"][window],
+        ),
+        (f"speed {_fixed(speed, 2)}", speed is not None and speed >= MIN_SPEED_OVER_TRUTH),
+        (f"sliding {sliding:.0f} mm/s", sliding <= MAX_SLIDING_OVER_TRUTH * truth_sliding),
+    ]
+    verdicts = "; ".join(f"{label}: {'yes' if met else 'no'}" for label, met in checks)
+    return f"meets {sum(met for _, met in checks)} of 3 ({verdicts})"
+
+
+def long_horizon_section(weights, results: dict, source: Path) -> list[str]:
+    """The card's long continuations from a ``benchmarks/long_horizon.py`` JSON
+    (``results``, read from ``source``): this model, the add-on's default and
+    zero-velocity in every time window, and issue 14's criteria."""
+    name, dataset = weights.name, weights.skeleton
+    if results["dataset"] != dataset:
+        raise ValueError(
+            f"{source} measures {results['dataset']}, {name} predicts {dataset}: pass "
+            f"long_horizon_{dataset}.json"
+        )
+    predictors = results["predictors"]
+    default = DEFAULT_CONTINUATION.format(name)
+    if name not in predictors or default not in predictors:
+        raise ValueError(
+            f"{source} has no {name}: run benchmarks/long_horizon.py --dataset {dataset} "
+            f"--models {name}"
+        )
+    windows = [list(w) for w in results["windows_s"]]
+    if CRITERIA_WINDOW not in windows:
+        raise ValueError(f"{source} has no 2-4 s window: run benchmarks/long_horizon.py with "
+                         "--windows including 2-4")
+    window = windows.index(CRITERIA_WINDOW)
+    labels = [f"{a:g}-{b:g} s" for a, b in windows]
+    zero = predictors["zero-velocity"]
+    horizon_s = len(zero["curves"]["mpjpe"]) / datasets.ROW_RATE_HZ[dataset]
+    models = ",".join(n for n in predictors if f"{n} → history" in predictors)
+    rows = {
+        "this model": predictors[name],
+        f"{DEFAULT_CONTINUATION.format('this model')} (the add-on's default)": predictors[default],
+        "zero-velocity": zero,
+    }
+    header = (
+        [f"MPJPE {label} (mm)" for label in labels]
+        + [f"speed / truth {label}" for label in labels]
+        + [f"speed / observed 0-{horizon_s:g} s", "foot sliding 0-4 s (mm/s; truth's)"]
+    )
+    lines = [
+        "## Long continuations",
+        "",
+        f"From `benchmarks/long_horizon.py --dataset {dataset} --models {models} --windows "
+        f"{','.join(f'{a:g}-{b:g}' for a, b in windows)}` ({source.as_posix()}): "
+        f"{results['settings']}; {zero['windows']} windows of {LONG_HORIZON_DATA[dataset]}. "
+        "The default is the model's first second crossfaded into the take's own cycle where "
+        "the observed history repeats, else the model alone.",
+        "",
+        "| | " + " | ".join(header) + " |",
+        "|---|" + "---|" * len(header),
+    ]
+    for label, scores in rows.items():
+        sliding, truth_sliding = scores["sliding"]
+        cells = (
+            [_fixed(v, 1) for v in scores["mpjpe"]]
+            + [_fixed(v, 2) for v in scores["speed_ratio"]]
+            + [f"{scores['speed_ratio_horizon_observed']:.2f}",
+               f"{sliding:.0f} ({truth_sliding:.0f})"]
+        )
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return lines + [
+        "",
+        f"Issue 14's criteria at {labels[window]}: MPJPE <= {MAX_ERROR_OVER_ZERO:g} x "
+        f"zero-velocity's ({MAX_ERROR_OVER_ZERO * zero['mpjpe'][window]:.1f} mm), speed >= "
+        f"{MIN_SPEED_OVER_TRUTH:g} of the truth's, foot sliding <= {MAX_SLIDING_OVER_TRUTH:g} x "
+        f"the truth's ({MAX_SLIDING_OVER_TRUTH * predictors[name]['sliding'][1]:.0f} mm/s; the "
+        f"benchmark measures sliding over 0-4 s). This model "
+        f"{_criteria_met(predictors[name], zero, window)}; the add-on's default "
+        f"{_criteria_met(predictors[default], zero, window)}.",
+        "",
+    ]
+
+
 def metric_section(weights, model: dict, data_root: Path) -> list[str]:
     """The card's tables for one metric, from the model's protocol result ``model``."""
     dataset, metric = weights.skeleton, model["metric"]
@@ -190,6 +293,7 @@ def curve_section(curve: Path | None) -> list[str]:
 def card(
     weights_path: Path, curve: Path | None, data_root: Path,
     ablation: Path | None = None, ablation_curve: Path | None = None,
+    long_horizon: Path | None = None,
 ) -> str:
     weights = load_weights(weights_path)
     predictor = runtime.from_weights(weights)
@@ -240,6 +344,10 @@ def card(
         lines += ablation_section(
             weights, results[metrics[0]], curve, ablation, ablation_curve, data_root
         )
+    if long_horizon is not None:
+        lines += long_horizon_section(
+            weights, json.loads(long_horizon.read_text()), long_horizon
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -252,11 +360,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, help="default: beside the weights, NAME.md")
     parser.add_argument("--ablation", type=Path, help="another run's weights to set beside")
     parser.add_argument("--ablation-curve", type=Path, help="that run's curve.csv")
+    parser.add_argument(
+        "--long-horizon", type=Path, help="benchmarks/long_horizon.py's JSON for this data set"
+    )
     parser.add_argument("--data")
     args = parser.parse_args(argv)
     text = card(
         args.weights, args.curve, datasets.resolve_data_root(args.data),
-        args.ablation, args.ablation_curve,
+        args.ablation, args.ablation_curve, args.long_horizon,
     )
     out = args.out or args.weights.with_suffix(".md")
     out.write_text(text)

@@ -1,0 +1,103 @@
+"""The model card's long-continuation section against the benchmark's JSON it is made from."""
+
+import copy
+import json
+from pathlib import Path
+
+import pytest
+
+from motion_core import model_card
+from motion_core.runtime.weights import load_weights
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results" / "long_horizon"
+ANGLE_MODELS = ("dgcn-h36m", "cha-h36m", "dgcn-cmu", "cha-cmu")
+
+
+def shipped(name):
+    return load_weights(ROOT / "motion_core" / "weights" / f"{name}.npz")
+
+
+def benchmark_results(dataset):
+    return json.loads((RESULTS / f"long_horizon_{dataset}.json").read_text())
+
+
+def table_row(lines, label):
+    """The cells after the label of the section's table row ``label``."""
+    row = next(line for line in lines if line.startswith(f"| {label} |"))
+    return [cell.strip() for cell in row.split("|")[2:-1]]
+
+
+@pytest.mark.parametrize("name", ANGLE_MODELS)
+def test_long_horizon_section_shows_the_benchmarks_numbers(name):
+    weights = shipped(name)
+    results = benchmark_results(weights.skeleton)
+    lines = model_card.long_horizon_section(weights, results, Path("results.json"))
+    rows = {
+        "this model": name,
+        "this model → history if periodic (the add-on's default)": f"{name} → history if periodic",
+        "zero-velocity": "zero-velocity",
+    }
+    for label, predictor in rows.items():
+        scores = results["predictors"][predictor]
+        cells = table_row(lines, label)
+        windows = len(results["windows_s"])
+        assert len(cells) == 2 * windows + 2
+        assert [float(c) for c in cells[:windows]] == pytest.approx(scores["mpjpe"], abs=0.05)
+        speeds = [None if c == "–" else float(c) for c in cells[windows : 2 * windows]]
+        for shown, measured in zip(speeds, scores["speed_ratio"], strict=True):
+            assert shown == (None if measured is None else pytest.approx(measured, abs=0.005))
+        assert float(cells[-2]) == pytest.approx(scores["speed_ratio_horizon_observed"], abs=0.005)
+        sliding, truth = cells[-1].rstrip(")").split(" (")
+        assert [float(sliding), float(truth)] == pytest.approx(scores["sliding"], abs=0.5)
+    criteria = lines[-2]
+    zero = results["predictors"]["zero-velocity"]
+    assert f"({0.85 * zero['mpjpe'][2]:.1f} mm)" in criteria
+    assert f"({1.5 * results['predictors'][name]['sliding'][1]:.0f} mm/s;" in criteria
+
+
+def test_the_criteria_verdicts_follow_the_numbers():
+    weights = shipped("dgcn-h36m")
+    results = benchmark_results("h36m")
+    meets = copy.deepcopy(results)
+    scores = meets["predictors"]["dgcn-h36m"]
+    scores["mpjpe"][2] = 0.84 * meets["predictors"]["zero-velocity"]["mpjpe"][2]
+    scores["speed_ratio"][2] = 0.71
+    scores["sliding"][0] = 1.4 * scores["sliding"][1]
+    text = model_card.long_horizon_section(weights, meets, Path("r.json"))[-2]
+    assert "This model meets 3 of 3 (MPJPE" in text
+    misses = copy.deepcopy(meets)
+    scores = misses["predictors"]["dgcn-h36m"]
+    scores["mpjpe"][2] = 0.86 * misses["predictors"]["zero-velocity"]["mpjpe"][2]
+    scores["speed_ratio"][2] = None  # no truth that far: the speed cannot count as met
+    scores["sliding"][0] = 1.6 * scores["sliding"][1]
+    text = model_card.long_horizon_section(weights, misses, Path("r.json"))[-2]
+    assert "This model meets 0 of 3 (MPJPE" in text
+    assert "speed –: no" in text
+
+
+def test_long_horizon_results_of_another_data_set_or_model_are_refused():
+    with pytest.raises(ValueError, match="long_horizon_h36m.json"):
+        model_card.long_horizon_section(shipped("dgcn-h36m"), benchmark_results("cmu"), Path("x"))
+    results = benchmark_results("h36m")
+    del results["predictors"]["cha-h36m → history if periodic"]
+    with pytest.raises(ValueError, match="--models cha-h36m"):
+        model_card.long_horizon_section(shipped("cha-h36m"), results, Path("x"))
+    results = benchmark_results("h36m")
+    results["windows_s"] = [[0.0, 1.0], [1.0, 3.0], [3.0, 4.0], [4.0, 10.0]]
+    with pytest.raises(ValueError, match="2-4"):
+        model_card.long_horizon_section(shipped("dgcn-h36m"), results, Path("x"))
+
+
+def test_the_command_line_ends_the_card_with_the_section(tmp_path, data_root):
+    out = tmp_path / "card.md"
+    results = RESULTS / "long_horizon_cmu.json"
+    weights = ROOT / "motion_core" / "weights" / "cha-cmu.npz"
+    arguments = ["--out", out, "--long-horizon", results, "--data", data_root]
+    model_card.main([str(a) for a in [weights, *arguments]])
+    text = out.read_text()
+    section = model_card.long_horizon_section(
+        shipped("cha-cmu"), json.loads(results.read_text()), results
+    )
+    assert text.index("## Results on the standard protocol") < text.index("## Long continuations")
+    assert text.endswith("\n".join(section) + "\n")
