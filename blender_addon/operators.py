@@ -28,7 +28,9 @@ def _report_result(operator, obj, result) -> None:
         else ""
     )
     keyed = f"{len(result.frames)} frames predicted with {result.model}"
-    operator.report({"INFO"}, f"{obj.name}: {result.action.name}: {keyed}{error}")
+    more = (f"; {len(result.variations)} variations (Show Variation plays another)"
+            if len(result.variations) > 1 else "")
+    operator.report({"INFO"}, f"{obj.name}: {result.action.name}: {keyed}{error}{more}")
 
 
 class MOTION_OT_continue_motion(bpy.types.Operator):
@@ -168,6 +170,29 @@ class MOTION_OT_discard_continuation(_ResultOperator, bpy.types.Operator):
     done = "back to {}"
 
 
+class MOTION_OT_show_variation(bpy.types.Operator):
+    """Play another variation of the continuation (Apply keeps the one playing)"""
+
+    bl_idname = "motion.show_variation"
+    bl_label = "Show Variation"
+    bl_options = {"REGISTER", "UNDO"}
+
+    number: bpy.props.IntProperty(name="Variation", default=1, min=1)
+
+    @classmethod
+    def poll(cls, context):
+        return _ResultOperator.poll(context)
+
+    def execute(self, context):
+        try:
+            action = session.show_variation(context.active_object, self.number)
+        except session.ContinuationError as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"playing variation {self.number}: {action.name}")
+        return {"FINISHED"}
+
+
 class MOTION_OT_set_joint_bone(bpy.types.Operator):
     """Map a canonical joint to a bone of the active armature (empty: unmap)"""
 
@@ -202,6 +227,7 @@ CLASSES = (
     MOTION_OT_continue_motion,
     MOTION_OT_apply_continuation,
     MOTION_OT_discard_continuation,
+    MOTION_OT_show_variation,
     MOTION_OT_set_joint_bone,
 )
 

@@ -124,6 +124,7 @@ class VIEW3D_PT_motion_continuation(bpy.types.Panel):
         layout.prop(settings, "blend_seconds")
         layout.prop(settings, "long_method")
         layout.prop(settings, "remove_drift")
+        layout.prop(settings, "variations")
         layout.prop(settings, "pad_history")
         if obj is None or obj.type != "ARMATURE":
             layout.label(text="Select an armature", icon="INFO")
@@ -135,6 +136,7 @@ class VIEW3D_PT_motion_continuation(bpy.types.Panel):
             row = layout.row(align=True)
             row.operator("motion.apply_continuation", icon="CHECKMARK")
             row.operator("motion.discard_continuation", icon="X")
+            _variation_buttons(layout, obj, state)
             box = layout.box()
             box.label(text=f"{state['method']} from frame {state['cut_frame']}")
             errors = list(state.get("error_mm", []))
@@ -148,6 +150,21 @@ class VIEW3D_PT_motion_continuation(bpy.types.Panel):
             else:
                 box.label(text="No truth after the cut to compare with")
             box.prop(settings, "show_error_lines")
+
+
+def _variation_buttons(layout, obj, state) -> None:
+    """One button per variation, the one playing pressed, with its mean error."""
+    variations = state.get("variations", [])
+    if len(variations) < 2:
+        return
+    playing = session.playing_variation(obj)
+    layout.label(text="Variations (Apply keeps the one playing):")
+    row = layout.row(align=True)
+    for number, variation in enumerate(variations, start=1):
+        errors = list(variation["error_mm"])
+        text = f"{number}" + (f": {sum(errors) / len(errors):.0f} mm" if errors else "")
+        button = row.operator("motion.show_variation", text=text, depress=number == playing)
+        button.number = number
 
 
 CLASSES = (VIEW3D_PT_motion_continuation, VIEW3D_PT_motion_bone_mapping)

@@ -6,6 +6,8 @@ from pathlib import Path
 import bpy
 import numpy as np
 
+from motion_core.continuation import MODEL_FAMILIES
+
 ADDON_ID = __package__  # "motion_continuation", or bl_ext.<repo>.motion_continuation
 
 
@@ -29,8 +31,8 @@ _items: dict[str, list[tuple[str, str, str, int]]] = {"preferences": [], "scene"
 
 
 FAMILIES = [
-    ("dgcn", "DGCN", "Densely connected GCN, for the rig's skeleton"),
-    ("cha", "CHA", "Convolutional Hierarchical Autoencoder, for the rig's skeleton"),
+    *((key, label, f"{text}, for the rig's skeleton")
+      for key, (label, text) in MODEL_FAMILIES.items()),
     ("zero-velocity", "Zero velocity", "Hold the last pose (baseline)"),
     ("constant-velocity", "Constant velocity", "Keep every joint turning as it was (baseline)"),
 ]

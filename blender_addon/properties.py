@@ -6,6 +6,7 @@ from motion_core.continuation import (
     LONG_METHODS,
     MAX_BLEND_SECONDS,
     MAX_HORIZON_SECONDS,
+    MAX_VARIATIONS,
     ContinuationSettings,
 )
 
@@ -44,12 +45,18 @@ class MotionSettings(bpy.types.PropertyGroup):
         name="Past 1 s", items=[(key, key.replace("-", " ").capitalize(), text)
                                 for key, text in LONG_METHODS.items()],
         default="history-if-periodic",
-        description="How a continuation goes on past the model's first second",
+        description="How a continuation goes on past the model's first moments",
     )
     remove_drift: bpy.props.BoolProperty(
         name="Remove model drift", default=True,
         description="Take away what the model would do with a motionless take (its pull "
         "towards the poses it was trained on): takes from elsewhere stay themselves",
+    )
+    variations: bpy.props.IntProperty(
+        name="Variations", default=1, min=1, max=MAX_VARIATIONS,
+        description="How many different continuations to make (each its own action; the "
+        "first is the default one, the others play on from other moments of the take that "
+        "resemble the cut, after the model's first second). Apply keeps the one playing",
     )
     pad_history: bpy.props.BoolProperty(
         name="Pad short history", default=False,
@@ -75,7 +82,7 @@ class MotionSettings(bpy.types.PropertyGroup):
             horizon_seconds=self.horizon_seconds(scene), root_motion=self.root_motion,
             blend_seconds=self.blend_seconds, skeleton=self.skeleton,
             pad_history=self.pad_history, long_method=self.long_method,
-            remove_drift=self.remove_drift,
+            remove_drift=self.remove_drift, variations=self.variations,
         )
 
 

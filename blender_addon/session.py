@@ -5,11 +5,13 @@ armature, :func:`prepare` checks the scene, binds the armature to a canonical
 skeleton, picks the predictor and reads the history at the model's own instants
 (:class:`motion_core.timing.ModelClock`); :func:`predict_steps` is the core call
 (:func:`motion_core.continuation.continue_motion_steps`, canonical motion in and
-out); :func:`commit` keys the continuation into a new action ``<take>.continued``
-(the user's keys up to the cut, the prediction after), shows the ghost and
-measures the error against the take's own continuation. :func:`continue_armatures`
-prepares every target before it commits any, so a bad target changes nothing.
-The user's action is never modified.
+out, or ``continue_variations_steps`` for several variations); :func:`commit` keys
+each continuation into a new action ``<take>.continued`` (then ``.continued.2``,
+...: the user's keys up to the cut, the prediction after), assigns the first, shows
+the ghost and measures each one's error against the take's own continuation;
+:func:`show_variation` plays another, and Apply keeps the one playing.
+:func:`continue_armatures` prepares every target before it commits any, so a bad
+target changes nothing. The user's action is never modified.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from motion_core.continuation import (
     ContinuationError,
     ContinuationSettings,
     continue_motion_steps,
+    continue_variations_steps,
     joint_error,
     model_rate,
     preferred_skeleton,
@@ -42,9 +45,10 @@ from . import actions, ghost, mapping, preferences, rig
 RESULT = "motion_continuation"  # custom property on the armature object
 SUFFIX = ".continued"
 
+
 @dataclass
 class Result:
-    action: bpy.types.Action
+    action: bpy.types.Action  # the first variation, the one assigned
     model: str
     skeleton: str
     cut_frame: int
@@ -54,6 +58,7 @@ class Result:
     error_mm: np.ndarray | None = None  # canonical mm, per row of the model after the cut
     error_scene: np.ndarray | None = None  # the same in scene units
     warnings: list[str] = field(default_factory=list)
+    variations: list[dict] = field(default_factory=list)  # as the result state records them
 
     @property
     def mean_error_mm(self) -> float | None:
@@ -80,7 +85,7 @@ def _source_action(obj: bpy.types.Object) -> bpy.types.Action:
     if animation is None or animation.action is None:
         raise ContinuationError(f"{obj.name} has no animation: key a take on it first")
     previous = obj.get(RESULT)
-    if previous and animation.action.name == previous.get("action"):
+    if previous and animation.action.name in _variation_names(previous):
         original = bpy.data.actions.get(previous.get("original", ""))
         if original is not None:
             return original
@@ -169,50 +174,80 @@ def prepare(
 
 
 def predict_steps(plan: Plan):
-    """The core call, pass by pass: yields the fraction done, returns the Continuation."""
-    return continue_motion_steps(
-        plan.history, plan.predictor, plan.horizon,
+    """The core call, pass by pass: yields the fraction done, returns the list of
+    Continuations (one, or the settings' variations)."""
+    options = dict(
         blend_rows=int(round(plan.settings.blend_seconds * plan.clock.rate_hz)),
         root=plan.settings.root_motion, rate_hz=plan.clock.rate_hz,
         long_method=plan.settings.long_method, remove_drift=plan.settings.remove_drift,
     )
+    if plan.settings.variations == 1:
+        continuation = yield from continue_motion_steps(
+            plan.history, plan.predictor, plan.horizon, **options
+        )
+        return [continuation]
+    return (yield from continue_variations_steps(
+        plan.history, plan.predictor, plan.horizon, plan.settings.variations, **options
+    ))
 
 
-def _own_previous_result(obj: bpy.types.Object) -> bpy.types.Action | None:
+def _variation_names(state) -> list[str]:
+    """The actions of a result state, the first variation first (a state saved before
+    there were variations names its one action)."""
+    return [variation["action"] for variation in state.get("variations", [])] or [state["action"]]
+
+
+def _own_previous_results(obj: bpy.types.Object) -> list[bpy.types.Action]:
     state = obj.get(RESULT)
-    return bpy.data.actions.get(state["action"]) if state else None
+    found = (bpy.data.actions.get(name) for name in (_variation_names(state) if state else []))
+    return [action for action in found if action is not None]
 
 
-def commit(plan: Plan, continuation: Continuation) -> Result:
-    """Key the continuation into ``<take>.continued``, assign it, add the ghost and measure
-    the error. On any failure the scene is put back as it was and the error re-raised."""
+def variation_name(source: bpy.types.Action, number: int) -> str:
+    """``<take>.continued`` for the first variation, ``<take>.continued.<n>`` after it."""
+    return f"{source.name}{SUFFIX}" + (f".{number}" if number > 1 else "")
+
+
+def _key_variation(plan: Plan, continuation: Continuation, made: list) -> bpy.types.Action:
+    """A copy of the take with the continuation keyed after the cut (added to ``made``)."""
+    obj, source, cut = plan.obj, plan.source, plan.settings.cut_frame
+    with playing(obj, source):  # the pose at the cut is the take's
+        keyed = rig.write_motion(obj, plan.binding, continuation.motion, cut,
+                                 plan.clock.rate_hz, f"{source.name}{SUFFIX}.keys", plan.scene)
+    made.append(keyed)
+    continued = source.copy()
+    made.append(continued)
+    actions.merge_after_cut(continued, keyed, cut, obj)
+    bpy.data.actions.remove(keyed)
+    made.remove(keyed)
+    return continued
+
+
+def commit(plan: Plan, continuations: list[Continuation]) -> Result:
+    """Key each continuation into ``<take>.continued`` (``.continued.2``, ...), assign the
+    first, add the ghost and measure each one's error. On any failure the scene is put
+    back as it was and the error re-raised."""
     obj, scene, source, clock = plan.obj, plan.scene, plan.source, plan.clock
     cut = plan.settings.cut_frame
-    stale = _own_previous_result(obj)
+    stale = _own_previous_results(obj)
     previous = obj.animation_data.action
     made = []
     try:
-        with playing(obj, source):  # the pose at the cut is the take's
-            keyed = rig.write_motion(obj, plan.binding, continuation.motion, cut,
-                                     clock.rate_hz, f"{source.name}{SUFFIX}.keys", scene)
-        made.append(keyed)
-        continued = source.copy()
-        made.append(continued)
-        actions.merge_after_cut(continued, keyed, cut, obj)
-        bpy.data.actions.remove(keyed)
-        made.remove(keyed)
-        actions.assign(obj, continued)
+        keyed = [_key_variation(plan, continuation, made) for continuation in continuations]
+        actions.assign(obj, keyed[0])
+        first = continuations[0]
         keys = clock.key_frames(cut, plan.horizon)
-        out = Result(continued, continuation.model, plan.binding.skeleton.name, cut,
-                     keys[keys > cut], continuation.method,
-                     warnings=[*plan.warnings, *continuation.warnings])
+        out = Result(keyed[0], first.model, plan.binding.skeleton.name, cut,
+                     keys[keys > cut], first.method,
+                     warnings=[*plan.warnings, *first.warnings])
         truth_rows = np.arange(1, plan.horizon + 1)
         truth_rows = truth_rows[clock.row_instants(cut, plan.horizon) <= plan.end_frame + 1e-6]
+        errors = [None] * len(keyed)
         if len(truth_rows):
             # After the result is assigned and before _measure changes frames: the
             # ghost takes its untouched values from the armature now.
             out.warnings.extend(ghost.ensure_ghost(obj, source, scene)[1])
-            _measure(out, plan, truth_rows)
+            errors = _measure(plan, keyed, truth_rows, out.warnings)
         else:
             ghost.remove_ghost(obj)
     except Exception:
@@ -221,42 +256,55 @@ def commit(plan: Plan, continuation: Continuation) -> Result:
             bpy.data.actions.remove(action)
         raise
     # Past the last check: replace this armature's previous result for good.
-    if stale is not None and stale not in (source, continued):
-        bpy.data.actions.remove(stale)
-    # Another armature's result of a shared take may hold the name: Blender numbers this one.
-    continued.name = f"{source.name}{SUFFIX}"
-    continued.use_fake_user = False
+    for action in stale:
+        if action != source and action not in keyed:
+            bpy.data.actions.remove(action)
+    # Another armature's result of a shared take may hold a name: Blender numbers this one.
+    for number, action in enumerate(keyed, start=1):
+        action.name = variation_name(source, number)
+        action.use_fake_user = False
     source.use_fake_user = True  # kept in the file while the result is assigned
+    out.variations = [
+        _variation_state(action.name, continuation.method, error)
+        for action, continuation, error in zip(keyed, continuations, errors, strict=True)
+    ]
+    out.error_seconds, out.error_mm, out.error_scene = errors[0] or (None, None, None)
     obj[RESULT] = {
-        "action": continued.name, "original": source.name, "model": out.model,
-        "method": out.method,
-        "skeleton": out.skeleton, "cut_frame": int(cut),
-        "error_seconds": [] if out.error_seconds is None else out.error_seconds.tolist(),
-        "error_mm": [] if out.error_mm is None else out.error_mm.tolist(),
-        "error_scene": [] if out.error_scene is None else out.error_scene.tolist(),
+        "original": source.name, "model": out.model, "skeleton": out.skeleton,
+        "cut_frame": int(cut), "variations": out.variations, **out.variations[0],
     }
     return out
 
 
-def _measure(result: Result, plan: Plan, rows: np.ndarray) -> None:
-    """The error of the keyed result against the take at the model's ``rows`` after the
-    cut (those with finite truth); a take with NaN keys there gets a warning instead."""
+def _variation_state(name: str, method: str, error) -> dict:
+    """What the result state keeps of one variation (the panel reads the one playing)."""
+    seconds, mm, scene = ([], [], []) if error is None else (e.tolist() for e in error)
+    return {"action": name, "method": method, "error_seconds": seconds, "error_mm": mm,
+            "error_scene": scene}
+
+
+def _measure(plan: Plan, keyed: list[bpy.types.Action], rows: np.ndarray, warnings: list):
+    """Each keyed action's error against the take at the model's ``rows`` after the cut
+    (those with finite truth): per action (seconds, mm, scene units), or None where
+    no instant has a finite truth; a take with NaN keys there adds a warning."""
     instants = plan.clock.row_instants(plan.settings.cut_frame, plan.horizon)[rows - 1]
-    predicted = rig.read_motion(plan.obj, plan.binding, instants, plan.scene)
     with playing(plan.obj, plan.source):
         truth = rig.read_motion(plan.obj, plan.binding, instants, plan.scene)
     joints = np.flatnonzero(plan.binding.mapped)
-    error = joint_error(predicted, truth, plan.binding.skeleton, joints)
-    finite = np.isfinite(error)
+    errors = []
+    for action in keyed:
+        with playing(plan.obj, action):
+            predicted = rig.read_motion(plan.obj, plan.binding, instants, plan.scene)
+        errors.append(joint_error(predicted, truth, plan.binding.skeleton, joints))
+    finite = np.isfinite(errors[0])
     if not finite.all():
-        result.warnings.append(
+        warnings.append(
             f"the take has NaN or infinite values at {np.count_nonzero(~finite)} of "
-            f"{len(error)} instants after the cut; they are left out of the error"
+            f"{len(finite)} instants after the cut; they are left out of the error"
         )
-    if finite.any():
-        result.error_seconds = plan.clock.seconds(rows[finite].astype(float))
-        result.error_mm = error[finite]
-        result.error_scene = error[finite] * plan.binding.rig_scale
+    seconds = plan.clock.seconds(rows[finite].astype(float))
+    out = [(seconds, error[finite], error[finite] * plan.binding.rig_scale) for error in errors]
+    return out if finite.any() else [None] * len(keyed)
 
 
 def continue_armature(
@@ -291,7 +339,7 @@ def _share(report, start: float, share: float, label: str):
     return lambda done: report(start + share * done, label)
 
 
-def commit_all(plans: list[Plan], continuations: list[Continuation]) -> list[Result]:
+def commit_all(plans: list[Plan], continuations: list[list[Continuation]]) -> list[Result]:
     """Commit every plan; if one fails, the ones already committed are taken back."""
     results = []
     try:
@@ -315,18 +363,49 @@ def playing(obj: bpy.types.Object, action: bpy.types.Action):
         actions.assign(obj, previous)
 
 
+def show_variation(obj: bpy.types.Object, number: int) -> bpy.types.Action:
+    """Play the result's variation ``number`` (1 is the default continuation); the
+    result state's action, method and errors become that variation's."""
+    state = obj.get(RESULT)
+    if not state:
+        raise ContinuationError(f"{obj.name} has no continuation: run Continue Motion")
+    variations = state.get("variations", [])
+    if not 1 <= number <= len(variations):
+        raise ContinuationError(
+            f"{obj.name}'s continuation has variations 1 to {len(variations)}, not {number}"
+        )
+    chosen = variations[number - 1].to_dict()
+    action = bpy.data.actions.get(chosen["action"])
+    if action is None:
+        raise ContinuationError(f"variation {number} ({chosen['action']}) is gone; run "
+                                "Continue Motion again")
+    actions.assign(obj, action)
+    state.update(chosen)
+    return action
+
+
+def playing_variation(obj: bpy.types.Object) -> int:
+    """The number of the result's variation playing now (0 for none)."""
+    state = obj.get(RESULT)
+    names = _variation_names(state) if state else []
+    action = obj.animation_data.action if obj.animation_data else None
+    return names.index(action.name) + 1 if action is not None and action.name in names else 0
+
+
 def apply_continuation(obj: bpy.types.Object) -> bpy.types.Action:
-    """Write the result's keys after the cut into the original action, assign it,
-    and remove the result and the ghost."""
+    """Write the playing variation's keys after the cut into the original action, assign
+    it, and remove every variation and the ghost."""
     state = obj.get(RESULT)
     if not state:
         raise ContinuationError(f"{obj.name} has no continuation to apply: run Continue Motion")
     original = bpy.data.actions.get(state["original"])
-    continued = bpy.data.actions.get(state["action"])
+    number = playing_variation(obj)
+    kept = _variation_names(state)[number - 1] if number else state["action"]
+    continued = bpy.data.actions.get(kept)
     if original is None or continued is None:
         raise ContinuationError("the continuation's actions are gone; run Continue Motion again")
     actions.merge_after_cut(original, continued, state["cut_frame"], obj)
-    _finish(obj, original, continued)
+    _finish(obj, original)
     return original
 
 
@@ -336,14 +415,16 @@ def discard_continuation(obj: bpy.types.Object) -> bpy.types.Action | None:
     if not state:
         raise ContinuationError(f"{obj.name} has no continuation to discard")
     original = bpy.data.actions.get(state["original"])
-    _finish(obj, original, bpy.data.actions.get(state["action"]))
+    _finish(obj, original)
     return original
 
 
-def _finish(obj, original, continued) -> None:
+def _finish(obj, original) -> None:
+    """Give the armature ``original`` and remove every variation, the ghost and the state."""
     if original is not None:
         actions.assign(obj, original)
-    if continued is not None and continued != original:
-        bpy.data.actions.remove(continued)
+    for action in _own_previous_results(obj):
+        if action != original:
+            bpy.data.actions.remove(action)
     ghost.remove_ghost(obj)
     del obj[RESULT]

@@ -1,7 +1,8 @@
 """Headless batch predictions with rendered comparisons.
 
     python -m motion_cli.batch INPUT... --out DIR [--cut FRAME | --cut-fraction F]
-        [--horizon SECONDS] [--model NAME] [--baseline NAME]... [--mapping auto|PRESET]
+        [--horizon SECONDS] [--model NAME] [--baseline NAME]... [--variations N]
+        [--mapping auto|PRESET]
         [--engine workbench|eevee] [--size WxH] [--no-render]
     blender -b -P motion_cli/batch.py -- INPUT... --out DIR ...
 
@@ -51,6 +52,7 @@ from blender_addon import ghost, mapping, session  # noqa: E402
 from motion_cli import plot, raster, render, report  # noqa: E402
 from motion_core.continuation import (  # noqa: E402
     HISTORY_SECONDS,
+    MAX_VARIATIONS,
     ContinuationError,
     ContinuationSettings,
 )
@@ -103,6 +105,11 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
         help="another model to measure and plot besides zero-velocity (repeatable)",
     )
     parser.add_argument(
+        "--variations", type=int, default=1, metavar="N",
+        help=f"make N different continuations with the model (1-{MAX_VARIATIONS}; the first "
+        "is the default one and is the one measured; result.blend holds them all)",
+    )
+    parser.add_argument(
         "--mapping", default="auto", help="auto, or a preset: canonical, mixamo, rigify"
     )
     parser.add_argument("--engine", choices=render.ENGINES, default="workbench")
@@ -116,6 +123,8 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("--no-render", action="store_true", help="skip the video and the strip")
     args = parser.parse_args(argv)
+    if not 1 <= args.variations <= MAX_VARIATIONS:
+        parser.error(f"--variations must be 1 to {MAX_VARIATIONS}, not {args.variations}")
     wanted = dict.fromkeys([ZERO_VELOCITY, *args.baseline])
     args.baselines = [name for name in wanted if name != args.model]
     return args
@@ -393,6 +402,7 @@ class Measured:
     # sample with a finite truth; the model first, then the baselines
     errors: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
     warnings: list[str]
+    variations: list[dict]  # each variation's action, method and mean error (mm)
 
 
 def _apply_mapping_preset(obj: bpy.types.Object, preset: str) -> None:
@@ -420,7 +430,10 @@ def continue_take(obj, scene, args: argparse.Namespace, cut: int) -> Measured:
     _apply_mapping_preset(obj, args.mapping)
     runs = {}
     for name in [*args.baselines, args.model]:
-        settings = ContinuationSettings(model=name, cut_frame=cut, horizon_seconds=args.horizon)
+        settings = ContinuationSettings(
+            model=name, cut_frame=cut, horizon_seconds=args.horizon,
+            variations=args.variations if name == args.model else 1,
+        )
         runs[name] = session.continue_armature(obj, scene, settings)
         if name != args.model:
             session.discard_continuation(obj)
@@ -431,7 +444,12 @@ def continue_take(obj, scene, args: argparse.Namespace, cut: int) -> Measured:
         for label, run in [(result.model, result), *runs.items()]
         if run.error_mm is not None
     }
-    return Measured(result.model, result.skeleton, errors, list(result.warnings))
+    variations = [
+        {"action": v["action"], "method": v["method"],
+         "mean_error_mm": _mean(np.asarray(v["error_mm"], dtype=float))}
+        for v in result.variations
+    ]
+    return Measured(result.model, result.skeleton, errors, list(result.warnings), variations)
 
 
 # ---- errors --------------------------------------------------------------------
@@ -581,6 +599,7 @@ def run_one(path: Path, name: str, args: argparse.Namespace) -> dict:
         "mean_error_mm": _mean(model_series[1]),
         "baseline_mean_error_mm": {label: _mean(v) for label, v in baseline_series},
         "warnings": measured.warnings,
+        "variations": measured.variations,
         "seconds": round(time.perf_counter() - started, 2),
         "outputs": str(out),
     }

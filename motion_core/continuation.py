@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -51,6 +51,7 @@ from motion_core.retarget import CanonicalMotion
 from motion_core.root_motion import absolute_to_rows, heading, rows_to_trajectory, yaw_matrix
 from motion_core.rotations import expmap_make_continuous, expmap_to_rotmat, rotmat_to_expmap
 from motion_core.skeleton import Skeleton, skeleton_for_width
+from motion_core.variations import LEAD_S, distinct_lags, hand_over_to_lag
 
 ROOT_MODES = ("continue", "in_place")
 # The window the root's speed and turn rate come from: about two gait cycles, so the
@@ -60,8 +61,10 @@ ROOT_HISTORY_SECONDS = 2.0
 # moving, not walking a curve: the turn goes on in full from the upper ground speed,
 # not at all below the lower one.
 TURN_SPEEDS_MM_S = (100.0, 300.0)
+TURN_FADE_SECONDS = 0.5
 MAX_HORIZON_SECONDS = 60.0
 MAX_BLEND_SECONDS = 1.0
+MAX_VARIATIONS = 8
 HISTORY_SECONDS = 2.0  # what the add-on reads before the cut (CHA reads this much)
 # Normalised distance from the training data (|value - mean| / std) past which a
 # joint is held for the model; a real take's animated joints stay well under it
@@ -70,10 +73,10 @@ HISTORY_SECONDS = 2.0  # what the add-on reads before the cut (CHA reads this mu
 HOLD_Z = 8.0
 WARN_Z = 4.0
 HEIGHT_MARGIN_MM = 100.0
-# How continuations past the model's first second go on (benchmarks/long_horizon.py
+# How continuations go on past the model's first moments (benchmarks/long_horizon.py
 # measures them; motion_core.history_match has the figures behind the default).
 LONG_METHODS = {
-    "history-if-periodic": "the model's first second, then the take's own cycle where it repeats",
+    "history-if-periodic": "the model first, then the take's own cycle where it repeats",
     "model": "the model alone, pass after pass",
 }
 
@@ -84,7 +87,10 @@ class ContinuationError(ValueError):
 
 # The menus' model families, best measured on real takes first: a family takes the
 # weights of the rig's skeleton (``dgcn`` on an H3.6M mapping -> ``dgcn-h36m``).
-MODEL_FAMILIES = {"dgcn": "DGCN", "cha": "CHA"}
+MODEL_FAMILIES = {
+    "dgcn": ("DGCN", "Densely connected GCN"),
+    "cha": ("CHA", "Convolutional Hierarchical Autoencoder"),
+}
 # The skeleton whose models continue real takes best, whatever the bone names suggest:
 # on the real-take corpus (benchmarks/real_takes.py) dgcn-h36m beat holding the last
 # pose on 6 of 10 mapped takes at 1 s, dgcn-cmu (at its data's 60 Hz) on 3.
@@ -100,8 +106,8 @@ def resolve_predictor(choice: str, skeleton: str, extra_folders=()) -> runtime.P
         predictor = runtime.load(name, extra_folders)
     except KeyError:
         raise ContinuationError(
-            f"no {MODEL_FAMILIES.get(choice, choice)} weights for the {skeleton} skeleton are "
-            f"installed ({name}.npz); pick another model"
+            f"no {MODEL_FAMILIES.get(choice, (choice,))[0]} weights for the {skeleton} "
+            f"skeleton are installed ({name}.npz); pick another model"
         ) from None
     except runtime.WeightsError as error:
         raise ContinuationError(f"cannot use the weights file: {error}") from None
@@ -160,6 +166,7 @@ class ContinuationSettings:
     pad_history: bool = False  # repeat the first pose where the take is shorter than needed
     long_method: str = "history-if-periodic"  # one of LONG_METHODS
     remove_drift: bool = True  # see without_drift
+    variations: int = 1  # continuations made of the cut (continue_variations_steps)
 
     def __post_init__(self):
         cut, horizon = self.cut_frame, self.horizon_seconds
@@ -185,6 +192,12 @@ class ContinuationSettings:
             raise ContinuationError(
                 f"the long-continuation method must be one of {', '.join(LONG_METHODS)}, "
                 f"not {self.long_method!r}"
+            )
+        count = self.variations
+        if not (isinstance(count, numbers.Integral) and not isinstance(count, bool)
+                and 1 <= count <= MAX_VARIATIONS):
+            raise ContinuationError(
+                f"variations must be a whole number from 1 to {MAX_VARIATIONS}, not {count!r}"
             )
         blend = self.blend_seconds
         if not (_is_finite_number(blend) and 0 <= blend <= MAX_BLEND_SECONDS):
@@ -246,7 +259,11 @@ def continue_root(
         step_local = _turn_ground(ground_steps, -yaws[1:]).mean(0)
         low, high = TURN_SPEEDS_MM_S
         travelling = np.clip((np.linalg.norm(step_local) * rate_hz - low) / (high - low), 0, 1)
-        yaw_path = yaw_last + travelling * turn_rate * steps
+        # The turn fades over TURN_FADE_SECONDS: where the take keeps turning that is
+        # most of the turn, and where it stops (a kick, the end of a curve) it cannot
+        # spin the body round.
+        fade = TURN_FADE_SECONDS * rate_hz
+        yaw_path = yaw_last + travelling * turn_rate * fade * (1.0 - np.exp(-steps / fade))
         ground_steps = _turn_ground(np.broadcast_to(step_local, (horizon, 2)), yaw_path)
         ground = obs_positions[-1, [0, 2]] + np.cumsum(ground_steps, axis=0)
     else:
@@ -371,15 +388,84 @@ def continue_motion_steps(
     remove_drift: bool = True,
 ):
     """Continue ``history`` (T rows at ``rate_hz``, absolute root, the last at the cut)
-    by ``horizon`` rows; past the model's first second as ``long_method`` says. A
+    by ``horizon`` rows; past the model's first moments as ``long_method`` says. A
     generator: yields the fraction predicted after each pass of the predictor, and
     returns the :class:`Continuation`."""
+    model = yield from _model_rows(history, predictor, horizon, remove_drift)
+    predicted, method = model.predicted, predictor.name
+    if _hands_over_to_history(model.rows, horizon, rate_hz, long_method):
+        predicted = hand_over_to_history(model.rows, predicted, rate_hz)
+        method += f", then the take's own cycle from {HANDOVER_S:g} s"
+    return _continuation(model, predicted, method, blend_rows, root, rate_hz)
+
+
+def continue_variations_steps(
+    history: CanonicalMotion, predictor, horizon: int, count: int, blend_rows: int = 3,
+    root: str = "continue", rate_hz: float = 25.0, long_method: str = "history-if-periodic",
+    remove_drift: bool = True,
+):
+    """``count`` different continuations of one cut (the same options as
+    :func:`continue_motion_steps`): the first is exactly :func:`continue_motion_steps`'s;
+    each other one is the model's first ``variations.LEAD_S`` handed over to the
+    take's own continuation from another of its distinct matches
+    (:func:`motion_core.variations.distinct_lags`), the best ones first. The model runs
+    once. A generator like :func:`continue_motion_steps`; returns a list of
+    :class:`Continuation`, fewer than ``count`` where the history holds fewer distinct
+    matches (the first's warnings say so). Raises :class:`ContinuationError`
+    where no variation can differ (a horizon within the model's lead, a history too
+    short to match)."""
+    if horizon <= LEAD_S * rate_hz:
+        raise ContinuationError(
+            f"variations differ only after the model's first {LEAD_S:g} s: predict "
+            "further than that, or make one continuation"
+        )
+    if len(history.frames) < min_history_rows(rate_hz):
+        raise ContinuationError(
+            f"variations play on from the take's own history, which needs "
+            f"{min_history_rows(rate_hz) / rate_hz:.2f} s before the cut: move the cut later "
+            "or make one continuation"
+        )
+    model = yield from _model_rows(history, predictor, horizon, remove_drift)
+    periodic = _hands_over_to_history(model.rows, horizon, rate_hz, long_method)
+    first = model.predicted
+    method = predictor.name
+    if periodic:
+        first = hand_over_to_history(model.rows, first, rate_hz)
+        method += f", then the take's own cycle from {HANDOVER_S:g} s"
+    # The default's own match (the best) is not played twice.
+    lags = distinct_lags(model.rows, rate_hz, count - 1 + periodic)[periodic:]
+    out = [_continuation(model, first, method, blend_rows, root, rate_hz)]
+    for lag in lags:
+        played = hand_over_to_lag(model.rows, model.predicted, rate_hz, lag)
+        text = f"{predictor.name}, then the take from {lag / rate_hz:.2f} s back"
+        out.append(_continuation(model, played, text, blend_rows, root, rate_hz))
+    if len(out) < count:
+        note = (f"only {len(out)} distinct continuations of {count}: the history before the "
+                "cut holds no more stretches far enough apart to play on from")
+        out[0] = replace(out[0], warnings=(*out[0].warnings, note))
+    return out
+
+
+@dataclass(frozen=True)
+class _ModelRows:
+    """The history in the data set's row coding and the model's continuation of it."""
+
+    history: CanonicalMotion
+    continuous: np.ndarray  # (T, W) the history's rows, expmaps continuous, absolute root
+    rows: np.ndarray  # (T, W) the same, the root coded the data set's way
+    predicted: np.ndarray  # (H, W) the model's rows, drift removed, held joints kept
+    held: np.ndarray  # joint indices held at the take's pose
+    warnings: tuple[str, ...]
+    skeleton: Skeleton
+    predictor: object
+
+
+def _model_rows(history: CanonicalMotion, predictor, horizon: int, remove_drift: bool):
+    """The model's continuation, pass by pass (yields the fraction done); -> _ModelRows."""
     frames = history.frames
     skeleton = skeleton_for_width(frames.shape[-1])
     if getattr(predictor, "output", "expmap") != "expmap":
         raise ValueError(f"{predictor.name} predicts joint positions: pick an angle model")
-    if root not in ROOT_MODES:
-        raise ValueError(f"root motion must be one of {ROOT_MODES}, not {root!r}")
     continuous, for_model, held, warnings = condition_history(frames, predictor, skeleton)
     rows = absolute_to_rows(continuous, skeleton)  # the data set's own root coding
     model_rows = rows.copy()
@@ -393,19 +479,34 @@ def continue_motion_steps(
     if remove_drift:
         predicted = without_drift(predicted, model_rows, predictor)
     predicted[:, joint_columns(held)] = rows[-1, joint_columns(held)]  # the take's own pose
-    method = predictor.name
-    if (
+    return _ModelRows(history, continuous, rows, predicted, held, tuple(warnings), skeleton,
+                      predictor)
+
+
+def _hands_over_to_history(rows: np.ndarray, horizon: int, rate_hz: float, long_method: str):
+    """Whether the continuation goes on with the take's own cycle after the model's
+    first :data:`HANDOVER_S`: asked for, reaching past it, and a history that repeats."""
+    return (
         long_method == "history-if-periodic"
         and horizon > HANDOVER_S * rate_hz
         and len(rows) >= min_history_rows(rate_hz)
         and is_periodic(rows, rate_hz)
-    ):
-        predicted = hand_over_to_history(rows, predicted, rate_hz)
-        method += f", then the take's own cycle from {HANDOVER_S:g} s"
+    )
+
+
+def _continuation(
+    model: _ModelRows, predicted: np.ndarray, method: str, blend_rows: int, root: str,
+    rate_hz: float,
+) -> Continuation:
+    """Predicted rows (H, W) -> the Continuation: the seam blended, the root continued."""
+    if root not in ROOT_MODES:
+        raise ValueError(f"root motion must be one of {ROOT_MODES}, not {root!r}")
+    history, rows, skeleton = model.history, model.rows, model.skeleton
+    horizon = len(predicted)
     predicted = blend_seam(rows, predicted, blend_rows)
     observed_root = _global_root(history)
     predicted_root = None
-    if predictor.predicts_root:  # the predicted rows continue the observed ones
+    if model.predictor.predicts_root:  # the predicted rows continue the observed ones
         positions, rotations = rows_to_trajectory(
             np.concatenate([rows[-1:], predicted]), skeleton,
             start_position=observed_root[0][-1], start_rotation=observed_root[1][-1],
@@ -416,10 +517,11 @@ def continue_motion_steps(
     expmaps[:, 0] = rotmat_to_expmap(rotations.swapaxes(-1, -2))
     motion = CanonicalMotion(
         np.concatenate([history.root_positions[-1:], positions]),
-        np.concatenate([continuous[-1:, 3:].reshape(1, -1, 3), expmaps]),
+        np.concatenate([model.continuous[-1:, 3:].reshape(1, -1, 3), expmaps]),
     )
-    held_names = tuple(skeleton.joint_names[j] for j in held)
-    return Continuation(motion, predictor.name, skeleton, held_names, tuple(warnings), method)
+    held_names = tuple(skeleton.joint_names[j] for j in model.held)
+    return Continuation(motion, model.predictor.name, skeleton, held_names, model.warnings,
+                        method)
 
 
 def continue_motion(history: CanonicalMotion, predictor, horizon: int, **options) -> Continuation:

@@ -206,14 +206,18 @@ def hand_over(first: np.ndarray, second: np.ndarray, start: int, length: int) ->
     return out
 
 
-# ---- the product's long continuations --------------------------------------------
-# Measured with benchmarks/long_horizon.py (H3.6M S5, 545 windows): handing over after
-# the model's first second only where the history repeats keeps the model's 2-4 s
-# error (180.6 against 180.3 mm) while the motion keeps 0.53 of the truth's speed
-# instead of 0.12, and walking keeps its stride (period ratio 1.00, 2-4 s error 92.8
-# against 123.0 mm). Handing over everywhere is worse on takes that do not repeat.
-HANDOVER_S = 1.0  # the model's own first second
-HANDOVER_BLEND_S = 0.5  # then a crossfade this long into the history's continuation
+# ---- the product's continuations of takes that repeat --------------------------------
+# Where the history repeats, the model leads for HANDOVER_S and the take's own cycle
+# takes over. Handing over only where the history repeats (benchmarks/long_horizon.py,
+# H3.6M S5, 545 windows, after the model's first second) kept the model's 2-4 s error
+# (180.6 against 180.3 mm) while the motion kept 0.53 of the truth's speed instead of
+# 0.12 and walking its stride (period ratio 1.00); everywhere, it is worse on takes
+# that do not repeat. Handing over after 0.4 s instead of 1 s (the H3.6M protocol with
+# the drift removed: walking MPJPE at 1 s 55.9 against 76.6 mm, the 11-action average
+# 118.8 against 117.4; on the real-take corpus's 8 repeating takes the mean ratio to
+# holding the last pose at 1 s went from 0.88 to 0.74, every one of them below 1).
+HANDOVER_S = 0.4  # the model's own first moments
+HANDOVER_BLEND_S = 0.3  # then a crossfade this long into the history's continuation
 PERIOD_MIN_RMS_MM = 10.0  # joints that wobble less than this do not make a cycle
 OBSERVED_MIN_CYCLES = 1.25  # 2 s of history holds 1.3 of H3.6M's slowest strides
 

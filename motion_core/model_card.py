@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from motion_core import baselines, datasets, models, protocol, runtime, thesis_results
+from motion_core.history_match import HANDOVER_BLEND_S, HANDOVER_S
 from motion_core.runtime.weights import load_weights
 
 LICENCES = {
@@ -215,8 +216,8 @@ def long_horizon_section(weights, results: dict, source: Path) -> list[str]:
         f"From `benchmarks/long_horizon.py --dataset {dataset} --models {models} --windows "
         f"{','.join(f'{a:g}-{b:g}' for a, b in windows)}` ({source.as_posix()}): "
         f"{results['settings']}; {zero['windows']} windows of {LONG_HORIZON_DATA[dataset]}. "
-        "The default is the model's first second crossfaded into the take's own cycle where "
-        "the observed history repeats, else the model alone.",
+        f"The default is the model's first {HANDOVER_S:g} s crossfaded over {HANDOVER_BLEND_S:g} s "
+        "into the take's own cycle where the observed history repeats, else the model alone.",
         "",
         "| | " + " | ".join(header) + " |",
         "|---|" + "---|" * len(header),

@@ -5,12 +5,14 @@ from scipy.spatial.transform import Rotation
 from motion_core import runtime
 from motion_core.continuation import (
     HOLD_Z,
+    TURN_FADE_SECONDS,
     ContinuationError,
     ContinuationSettings,
     blend_seam,
     continue_motion,
     continue_root,
 )
+from motion_core.history_match import HANDOVER_S
 from motion_core.kinematics import forward_kinematics
 from motion_core.retarget import CanonicalMotion
 from motion_core.root_motion import heading, rows_to_absolute, yaw_matrix
@@ -37,12 +39,22 @@ def test_heading_of_a_yaw():
     np.testing.assert_allclose(heading(yaw_matrix(angles)), angles, atol=1e-12)
 
 
-def test_root_continues_speed_and_turning_rate():
+def faded_turn(rate_per_row: float, rows: np.ndarray, rate_hz: float = 25.0) -> np.ndarray:
+    """The heading gained after ``rows`` rows by a turn that fades (continue_root's rule)."""
+    fade = TURN_FADE_SECONDS * rate_hz
+    return rate_per_row * fade * (1.0 - np.exp(-rows / fade))
+
+
+def test_root_keeps_its_speed_and_a_fading_turn():
     positions, rotations = turning_path()
     observed, truth = (positions[:50], rotations[:50]), (positions[50:], rotations[50:])
     got_p, got_r = continue_root(observed, truth, "continue", 25.0)
-    np.testing.assert_allclose(np.unwrap(heading(got_r)), 0.02 * np.arange(50, 60), atol=1e-9)
-    np.testing.assert_allclose(got_p, truth[0], atol=1e-6)
+    np.testing.assert_allclose(
+        np.unwrap(heading(got_r)), 0.02 * 49 + faded_turn(0.02, np.arange(1, 11)), atol=1e-9
+    )
+    steps = np.diff(np.concatenate([positions[49:50], got_p]), axis=0)
+    np.testing.assert_allclose(np.linalg.norm(steps[:, [0, 2]], axis=-1), 40.0, rtol=1e-6)
+    np.testing.assert_allclose(got_p[:, 1], positions[49, 1])
 
 
 def test_a_body_turning_on_the_spot_does_not_keep_spinning():
@@ -100,9 +112,12 @@ def test_a_turning_walk_keeps_walking_and_turning(skeleton):
     got = result.motion
     assert len(got) == 26 and result.model == "zero-velocity"
     np.testing.assert_allclose(got.expmaps[0], history.expmaps[-1], atol=1e-12)  # row 0: the cut
-    np.testing.assert_allclose(got.root_positions[:, [0, 2]], positions[49:75, [0, 2]], atol=1e-6)
+    steps = np.diff(got.root_positions[:, [0, 2]], axis=0)
+    np.testing.assert_allclose(np.linalg.norm(steps, axis=-1), 48.0, rtol=1e-6)
     root = expmap_to_rotmat(got.expmaps[:, 0]).swapaxes(-1, -2)
-    np.testing.assert_allclose(np.unwrap(heading(root)), 0.02 * np.arange(49, 75), atol=1e-9)
+    np.testing.assert_allclose(
+        np.unwrap(heading(root)), 0.02 * 49 + faded_turn(0.02, np.arange(26)), atol=1e-9
+    )
 
 
 def test_expmaps_made_continuous_through_pi_agree_with_scipy():
@@ -196,7 +211,7 @@ def test_a_model_that_does_not_predict_the_root_keeps_its_tilt_and_height():
     assert runtime.load("cha-h36m").predicts_root
 
 
-def test_past_a_second_a_repeating_take_goes_on_with_its_own_cycle():
+def test_a_repeating_take_goes_on_with_its_own_cycle():
     motion = walk_motion(H36M, seconds=8.0)
     history = CanonicalMotion(motion.root_positions[:50], motion.expmaps[:50])
     predictor = runtime.load("dgcn-h36m")
@@ -212,8 +227,9 @@ def test_past_a_second_a_repeating_take_goes_on_with_its_own_cycle():
     late = slice(50, None)  # 2-4 s
     assert speed(CanonicalMotion(handed.motion.root_positions[late],
                                  handed.motion.expmaps[late])) > 0.7 * observed
-    np.testing.assert_allclose(handed.motion.expmaps[:25], plain.motion.expmaps[:25])
-    short = continue_motion(history, predictor, 25)  # within the model's second: the model
+    lead = int(HANDOVER_S * 25)  # the model's own rows, before the hand-over
+    np.testing.assert_allclose(handed.motion.expmaps[:lead], plain.motion.expmaps[:lead])
+    short = continue_motion(history, predictor, lead)  # within the model's lead: the model
     assert short.method == "dgcn-h36m"
 
 

@@ -1,0 +1,115 @@
+"""Variations in the add-on on the real bpy module: one action each, switching which one
+plays, Apply keeping it, Discard and re-running removing them all."""
+
+import numpy as np
+import pytest
+
+bpy = pytest.importorskip("bpy")
+
+from blender_addon import actions, session  # noqa: E402
+from blender_addon.ghost import ghost_of  # noqa: E402
+from motion_core.root_motion import rows_to_absolute  # noqa: E402
+from motion_core.sample_takes import walk_cycle  # noqa: E402
+from motion_core.skeleton import H36M  # noqa: E402
+from sample_rigs.rigs import build_rig, key_take  # noqa: E402
+
+CUT = 76  # at 25 fps: 3 s of history, 2 s of truth after it
+NAMES = ["walk.continued", "walk.continued.2", "walk.continued.3"]
+
+
+def settings(variations=3, model="constant-velocity"):
+    return session.ContinuationSettings(model=model, cut_frame=CUT, horizon_seconds=2.0,
+                                        variations=variations)
+
+
+@pytest.fixture
+def walker(addon_scene):
+    obj = build_rig("h36m", name="Walker")
+    key_take(obj, rows_to_absolute(walk_cycle(H36M, 6.0), H36M), action_name="walk")
+    bpy.context.view_layer.objects.active = obj
+    obj.select_set(True)
+    addon_scene.frame_set(CUT)
+    return obj
+
+
+def keys_of(action, obj):
+    return {channel: {k: v.tobytes() for k, v in keys.items()}
+            for channel, keys in actions.snapshot(action, obj).items()}
+
+
+def continued_actions():
+    return sorted(a.name for a in bpy.data.actions if ".continued" in a.name)
+
+
+def test_each_variation_is_its_own_action_and_the_first_is_the_default(addon_scene, walker):
+    original = walker.animation_data.action
+    before = keys_of(original, walker)
+    default = session.continue_armature(walker, addon_scene, settings(1))
+    default_keys = keys_of(default.action, walker)
+    session.discard_continuation(walker)
+    result = session.continue_armature(walker, addon_scene, settings(3))
+    assert continued_actions() == NAMES
+    assert walker.animation_data.action == result.action == bpy.data.actions[NAMES[0]]
+    assert keys_of(result.action, walker) == default_keys
+    state = walker[session.RESULT]
+    assert [v["action"] for v in state["variations"]] == NAMES == [
+        v["action"] for v in result.variations
+    ]
+    assert all(len(v["error_mm"]) == 50 for v in state["variations"])
+    means = [np.mean(v["error_mm"]) for v in state["variations"]]
+    assert len(set(np.round(means, 3))) == 3  # three different motions
+    assert keys_of(original, walker) == before  # the user's take is untouched
+    assert session.playing_variation(walker) == 1
+
+
+def test_show_variation_plays_another_and_apply_keeps_it(addon_scene, walker):
+    original = walker.animation_data.action
+    session.continue_armature(walker, addon_scene, settings(3))
+    assert bpy.ops.motion.show_variation(number=2) == {"FINISHED"}
+    second = bpy.data.actions[NAMES[1]]
+    state = walker[session.RESULT]
+    assert walker.animation_data.action == second and session.playing_variation(walker) == 2
+    assert state["action"] == NAMES[1]
+    assert list(state["error_mm"]) == list(state["variations"][1]["error_mm"])
+    assert state["method"] == state["variations"][1]["method"] != state["variations"][0]["method"]
+    with pytest.raises(session.ContinuationError, match="variations 1 to 3, not 4"):
+        session.show_variation(walker, 4)
+    expected = {c: keys for c, keys in actions.snapshot(second, walker).items()}
+    assert bpy.ops.motion.apply_continuation() == {"FINISHED"}
+    assert walker.animation_data.action == original and continued_actions() == []
+    assert session.RESULT not in walker and ghost_of(walker) is None
+    applied = actions.snapshot(original, walker)
+    for channel, keys in expected.items():
+        after = keys["co"][:, 0] > CUT
+        kept = applied[channel]["co"][applied[channel]["co"][:, 0] > CUT]
+        np.testing.assert_allclose(kept, keys["co"][after], atol=1e-5)
+
+
+def test_discard_removes_every_variation(addon_scene, walker):
+    original = walker.animation_data.action
+    before = keys_of(original, walker)
+    session.continue_armature(walker, addon_scene, settings(3))
+    session.show_variation(walker, 3)
+    assert bpy.ops.motion.discard_continuation() == {"FINISHED"}
+    assert walker.animation_data.action == original and continued_actions() == []
+    assert keys_of(original, walker) == before and ghost_of(walker) is None
+
+
+def test_running_again_replaces_every_variation(addon_scene, walker):
+    original = walker.animation_data.action
+    session.continue_armature(walker, addon_scene, settings(3))
+    session.show_variation(walker, 3)  # a variation playing: the take is still the source
+    result = session.continue_armature(walker, addon_scene, settings(2))
+    assert continued_actions() == NAMES[:2]
+    assert walker[session.RESULT]["original"] == original.name
+    assert walker.animation_data.action == result.action == bpy.data.actions[NAMES[0]]
+    session.continue_armature(walker, addon_scene, settings(1))
+    assert continued_actions() == NAMES[:1]
+
+
+def test_the_panel_setting_reaches_the_core_and_the_operator_makes_them(addon_scene, walker):
+    panel = addon_scene.motion_continuation
+    panel.model, panel.horizon, panel.variations = "constant-velocity", 2.0, 4
+    assert panel.continuation_settings(addon_scene).variations == 4
+    assert bpy.ops.motion.continue_motion() == {"FINISHED"}
+    assert len(walker[session.RESULT]["variations"]) == 4
