@@ -141,11 +141,6 @@ def merge_after_cut(target, source, cut_frame: float, obj: bpy.types.Object) -> 
         write_keys(existing, _concatenate(own, later), verbatim=len(own["co"]))
 
 
-def snapshot(action: bpy.types.Action, obj: bpy.types.Object) -> dict[tuple[str, int], dict]:
-    """Every channel's keys, for checking that an action did not change."""
-    return {(c.data_path, c.array_index): read_keys(c) for c in fcurves_of(action, obj)}
-
-
 def frame_range(action: bpy.types.Action) -> tuple[float, float]:
     start, end = action.frame_range
     return float(start), float(end)

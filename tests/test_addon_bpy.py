@@ -5,6 +5,8 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
+from action_keys import snapshot  # noqa: E402
+
 from blender_addon import actions, mapping, session  # noqa: E402
 from blender_addon.ghost import GHOST_OF, ghost_of  # noqa: E402
 from motion_core import datasets  # noqa: E402
@@ -53,11 +55,11 @@ def run_operator(scene, model="zero-velocity", horizon=1.0):
 def test_continue_motion_keeps_the_original_and_adds_a_ghost(scene, walking):
     obj = make_rig(scene, walking)
     original = obj.animation_data.action
-    before = actions.snapshot(original, obj)
+    before = snapshot(original, obj)
     assert run_operator(scene) == {"FINISHED"}
     result = obj.animation_data.action
     assert result.name == "walk.continued" and result != original
-    after = actions.snapshot(original, obj)
+    after = snapshot(original, obj)
     assert before.keys() == after.keys()
     for channel, keys in before.items():
         for attribute, values in keys.items():
@@ -108,7 +110,7 @@ def test_reported_error_is_the_mpjpe_of_the_two_actions(scene, walking):
 def test_apply_writes_into_the_original_and_discard_restores(scene, walking):
     obj = make_rig(scene, walking)
     original = obj.animation_data.action
-    before = actions.snapshot(original, obj)
+    before = snapshot(original, obj)
     assert run_operator(scene) == {"FINISHED"}
     assert bpy.ops.motion.discard_continuation() == {"FINISHED"}
     assert obj.animation_data.action == original and ghost_of(obj) is None
@@ -118,7 +120,7 @@ def test_apply_writes_into_the_original_and_discard_restores(scene, walking):
     assert bpy.ops.motion.apply_continuation() == {"FINISHED"}
     assert obj.animation_data.action == original
     np.testing.assert_allclose(world_heads(obj, CUT + 20), predicted_heads, atol=1e-5)
-    after = actions.snapshot(original, obj)
+    after = snapshot(original, obj)
     for channel, keys in before.items():  # keys up to the cut are the user's, untouched
         kept = keys["co"][:, 0] <= CUT
         np.testing.assert_array_equal(after[channel]["co"][: kept.sum()], keys["co"][kept])
@@ -131,7 +133,7 @@ def scene_state(obj):
         obj.animation_data.action if obj.animation_data else None,
         {
             k: {a: v.tobytes() for a, v in keys.items()}  # bytes: NaN keys compare equal
-            for k, keys in actions.snapshot(obj.animation_data.action, obj).items()
+            for k, keys in snapshot(obj.animation_data.action, obj).items()
         }
         if obj.animation_data and obj.animation_data.action
         else None,

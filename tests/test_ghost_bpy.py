@@ -12,6 +12,8 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
+from action_keys import snapshot  # noqa: E402
+
 from blender_addon import actions, session  # noqa: E402
 from blender_addon.ghost import COLLECTION, GHOST_OF, ensure_ghost, ghost_of  # noqa: E402
 from motion_core.continuation import ContinuationSettings  # noqa: E402
@@ -280,12 +282,12 @@ def test_apply_keeps_bezier_keys_and_handles_before_the_cut_bit_identical(scene)
     obj = walker("YXZ")
     bezier_take(obj)
     original = obj.animation_data.action
-    before = actions.snapshot(original, obj)
+    before = snapshot(original, obj)
     result = continue_take(obj, scene, "constant-velocity")
-    results = [actions.snapshot(result.action, obj)]
+    results = [snapshot(result.action, obj)]
     session.apply_continuation(obj)
     assert obj.animation_data.action == original
-    results.append(actions.snapshot(original, obj))
+    results.append(snapshot(original, obj))
     for after in results:  # the continued take, then the applied one
         for channel, keys in before.items():
             kept = keys["co"][:, 0] <= CUT

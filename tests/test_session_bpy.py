@@ -7,6 +7,8 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
+from action_keys import snapshot  # noqa: E402
+
 from blender_addon import actions, session  # noqa: E402
 from motion_core.root_motion import rows_to_absolute  # noqa: E402
 from motion_core.sample_takes import walk_cycle  # noqa: E402
@@ -51,7 +53,7 @@ def scene_state():
             state[obj.name] = (
                 action.name if action else None,
                 {k: {a: v.tobytes() for a, v in keys.items()}
-                 for k, keys in actions.snapshot(action, obj).items()} if action else None,
+                 for k, keys in snapshot(action, obj).items()} if action else None,
             )
     state["actions"] = sorted(bpy.data.actions.keys())
     return state

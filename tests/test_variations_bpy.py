@@ -6,7 +6,9 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from blender_addon import actions, session  # noqa: E402
+from action_keys import snapshot  # noqa: E402
+
+from blender_addon import session  # noqa: E402
 from blender_addon.ghost import ghost_of  # noqa: E402
 from motion_core.root_motion import rows_to_absolute  # noqa: E402
 from motion_core.sample_takes import walk_cycle  # noqa: E402
@@ -34,7 +36,7 @@ def walker(addon_scene):
 
 def keys_of(action, obj):
     return {channel: {k: v.tobytes() for k, v in keys.items()}
-            for channel, keys in actions.snapshot(action, obj).items()}
+            for channel, keys in snapshot(action, obj).items()}
 
 
 def continued_actions():
@@ -74,11 +76,11 @@ def test_show_variation_plays_another_and_apply_keeps_it(addon_scene, walker):
     assert state["method"] == state["variations"][1]["method"] != state["variations"][0]["method"]
     with pytest.raises(session.ContinuationError, match="variations 1 to 3, not 4"):
         session.show_variation(walker, 4)
-    expected = {c: keys for c, keys in actions.snapshot(second, walker).items()}
+    expected = {c: keys for c, keys in snapshot(second, walker).items()}
     assert bpy.ops.motion.apply_continuation() == {"FINISHED"}
     assert walker.animation_data.action == original and continued_actions() == []
     assert session.RESULT not in walker and ghost_of(walker) is None
-    applied = actions.snapshot(original, walker)
+    applied = snapshot(original, walker)
     for channel, keys in expected.items():
         after = keys["co"][:, 0] > CUT
         kept = applied[channel]["co"][applied[channel]["co"][:, 0] > CUT]
