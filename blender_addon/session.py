@@ -23,6 +23,7 @@ import bpy
 import numpy as np
 
 from motion_core.continuation import (
+    CYCLE_HISTORY_SECONDS,
     DEFAULT_SKELETON,
     HISTORY_SECONDS,
     Continuation,
@@ -159,9 +160,11 @@ def prepare(
         binding = rig.bind(obj, get_skeleton(skeleton_name))
     except (mapping.MappingError, ValueError) as error:
         raise ContinuationError(str(error)) from None
-    # Sample only inside the take; repeat its first pose where history is short. The
-    # take itself plays while it is read, not a previous result assigned in its place.
-    instants = np.maximum(clock.history_instants(cut, count), start_frame)
+    # Up to CYCLE_HISTORY_SECONDS where the take has it; inside the take, its first
+    # pose repeated where it is shorter than HISTORY_SECONDS. The take itself plays
+    # while it is read, not a previous result assigned in its place.
+    read = min(max(available, count), clock.rows_in(CYCLE_HISTORY_SECONDS))
+    instants = np.maximum(clock.history_instants(cut, read), start_frame)
     with playing(obj, source):
         history = rig.read_motion(obj, binding, instants, scene)
     if not (np.all(np.isfinite(history.expmaps)) and np.all(np.isfinite(history.root_positions))):

@@ -51,7 +51,7 @@ import numpy as np  # noqa: E402
 from blender_addon import ghost, mapping, session  # noqa: E402
 from motion_cli import plot, raster, render, report  # noqa: E402
 from motion_core.continuation import (  # noqa: E402
-    HISTORY_SECONDS,
+    CYCLE_HISTORY_SECONDS,
     MAX_VARIATIONS,
     ContinuationError,
     ContinuationSettings,
@@ -570,7 +570,7 @@ def render_comparison(obj, scene, args, errors: dict, title: str, out: Path) -> 
 
 def run_one(path: Path, name: str, args: argparse.Namespace) -> dict:
     started = time.perf_counter()
-    before = max(HISTORY_SECONDS, LEAD_IN_SECONDS)
+    before = max(CYCLE_HISTORY_SECONDS, LEAD_IN_SECONDS)
     choice = CutChoice(args.cut, args.cut_fraction, before, args.horizon)
     obj, cut = load_take(path, choice)
     scene = bpy.context.scene

@@ -65,7 +65,11 @@ TURN_FADE_SECONDS = 0.5
 MAX_HORIZON_SECONDS = 60.0
 MAX_BLEND_SECONDS = 1.0
 MAX_VARIATIONS = 8
-HISTORY_SECONDS = 2.0  # what the add-on reads before the cut (CHA reads this much)
+HISTORY_SECONDS = 2.0  # the history the models are built around (CHA reads this much)
+# What the add-on reads before the cut where the take has it: the take's own cycle
+# needs more than one stride of history (a 1.7 s stride is 1.15 cycles in 2 s), the
+# models read their last rows.
+CYCLE_HISTORY_SECONDS = 4.0
 # Normalised distance from the training data (|value - mean| / std) past which a
 # joint is held for the model; a real take's animated joints stay well under it
 # (95 % of a CMU test take's values are under 2.8), rig conventions on toes and

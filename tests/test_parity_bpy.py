@@ -74,7 +74,7 @@ def test_continue_motion_reads_back_as_the_runtime_prediction(
         )
 
     if factor == 1.0:
-        data_rows = CanonicalMotion.from_frames(frames[cut_row - count + 1 : cut_row + 1])
+        data_rows = CanonicalMotion.from_frames(frames[cut_row - len(read) + 1 : cut_row + 1])
         assert angle(read, data_rows).max() < TOLERANCE_RAD
     result = session.continue_armature(obj, scene, settings)
     expected = continue_motion(

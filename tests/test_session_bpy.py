@@ -172,3 +172,11 @@ def test_a_later_cut_reads_the_take_not_the_previous_result(scene):
     session.discard_continuation(obj)
     fresh = session.continue_armature(obj, scene, settings("zero-velocity", cut=CUT))
     np.testing.assert_allclose(again.error_mm, fresh.error_mm, rtol=1e-6)
+
+
+def test_up_to_four_seconds_of_history_are_read_where_the_take_has_them(scene):
+    obj = walker()  # 5 s at 25 fps: frames 1-125
+    assert len(session.prepare(obj, scene, settings(cut=120)).history) == 100  # 4 s
+    assert len(session.prepare(obj, scene, settings(cut=76)).history) == 76  # all 3 s there are
+    short = session.prepare(obj, scene, settings(cut=26, pad_history=True))
+    assert len(short.history) == 50 and any("padded" in w for w in short.warnings)  # 2 s
