@@ -19,7 +19,9 @@ arrays and back:
   location, rotation and scale keys, so the new action fully defines the pose:
   mapped bones reach their canonical targets, bones the mapping does not cover
   keep their pose at the cut, and so do the mapped bones' location (except the
-  root's, which carries the root trajectory) and scale. A channel that does not
+  root's, which carries the root trajectory, and the location of bones the rig
+  hangs elsewhere than their canonical parent, such as IK feet under the root,
+  which follow the bone that should carry them) and scale. A channel that does not
   change gets one key. Keys are linear: the motion is sampled at every frame.
   The object is assumed to stand still after the cut (its world matrix at the
   cut is used), and bones to inherit rotation and scale (Blender's default);
@@ -241,9 +243,10 @@ def write_motion(
     held = _pose_channels_at(obj, scene, cut_frame)
     rotations, root_heads = retarget.world_targets_from_canonical(binding, sampled)
     targets = {int(b): rotations[:, j] for j, b in enumerate(binding.joint_bones) if b >= 0}
+    carriers = retarget.carried_bones(binding, layout.parents)
     basis = retarget.bone_basis_from_targets(
         layout.parents, layout.rest_local, held.object_world, held.basis, targets,
-        (binding.root_bone, root_heads),
+        (binding.root_bone, root_heads), carriers,
     )
     channels = []
     for b, name in enumerate(layout.names):
@@ -256,7 +259,7 @@ def write_motion(
             rotation = np.broadcast_to(held.rotation[b], (len(frames), len(held.rotation[b])))
         location = (
             basis[:, b, :3, 3]
-            if b == binding.root_bone
+            if b == binding.root_bone or b in carriers
             else np.broadcast_to(held.location[b], (len(frames), 3))
         )
         scale = np.broadcast_to(held.scale[b], (len(frames), 3))

@@ -7,8 +7,9 @@ same in two passes and combines them:
 * **Structure** (no names at all), from the hierarchy and the rest pose
   (:class:`RigBones`: heads and tails in armature space). A *limb* is a child
   chain of at least three real segments; two children of one bone whose first
-  three segments are about as long are a *pair*. The legs are the pair whose
-  bone (the pelvis) lies below the arms' pair along the spine; the arms' bone
+  three segments are about as long are a *pair* (two do when the chain ends in a
+  bone named a foot or hand: a foot without toes, a mere point). The legs are the
+  pair whose bone (the pelvis) lies below the arms' pair along the spine; the arms' bone
   (the chest) also carries the neck/head branch; the hips are the common
   ancestor of both pairs (the pelvis itself, or the bone the spine and the
   pelvis hang from). Down is from the arms towards the legs, so the rig's own
@@ -22,6 +23,11 @@ same in two passes and combines them:
   off these chains (twist and roll bones, IK and pole targets, props, face
   bones, root or ground bones above the hips) are never used; body parts the
   rig lacks (a neck, a second spine bone) stay unmapped.
+* **Detached ends.** Game rigs often parent IK-driven feet or hands to the root
+  or a control bone. A sided bone named a foot (hand) with no bone named for a
+  limb above it counts, for the structure, as the child of the childless bone
+  whose end its head lies on (:func:`_reattach_ends`); the roles keep the bones
+  and a note says so.
 * **Names** (:func:`read_bone_name`): a vocabulary of synonyms (``thigh``,
   ``upleg``, ``femur``, ``lHip``; ``calf``, ``shin``, ``knee``; ...), sides as
   any of ``Left``/``Right``/``L``/``R`` words, ``l`` before a capital
@@ -291,16 +297,20 @@ class _Pair:
 _LIMB_SHARE = 0.12  # a limb spans at least this share of the rig's longest path
 
 
-def _limb_pairs(tree: _Tree) -> list[_Pair]:
-    """Two children of one bone that both start a limb, of about the same span."""
+def _limb_pairs(tree: _Tree, named_ends: set[int]) -> list[_Pair]:
+    """Two children of one bone that both start a limb, of about the same span; a chain
+    that reaches a bone of ``named_ends`` (feet and hands by name) needs only two
+    segments."""
     pairs = []
     for bone, children in enumerate(tree.children):
         limbs = []
         for child in children:
             if tree.reach[child] < _LIMB_SHARE * tree.size:  # a span never exceeds the reach
                 continue
-            count, span = tree.span(tree.line(child))
-            if count >= 3 and span >= _LIMB_SHARE * tree.size:
+            line = tree.line(child)
+            count, span = tree.span(line)
+            needed = 2 if named_ends.intersection(line) else 3
+            if count >= needed and span >= _LIMB_SHARE * tree.size:
                 limbs.append((child, span))
         for i, (a, span_a) in enumerate(limbs):
             for b, span_b in limbs[i + 1 :]:
@@ -347,9 +357,9 @@ def _torso_problem(tree: _Tree, legs: _Pair, arms: _Pair) -> tuple[int, str] | N
     return None
 
 
-def _find_torso(tree: _Tree) -> _Torso:
+def _find_torso(tree: _Tree, named_ends: set[int]) -> _Torso:
     """The leg pair and the arm pair that fit together best (the longest limbs)."""
-    pairs = _limb_pairs(tree)
+    pairs = _limb_pairs(tree, named_ends)
     if len(pairs) < 2:
         found = "no pair of limbs" if not pairs else (
             "only one pair of limbs (" + ", ".join(tree.names[b] for b in pairs[0].limbs) + ")"
@@ -376,6 +386,62 @@ def _find_torso(tree: _Tree) -> _Torso:
 
 # ---- structure: limbs ----------------------------------------------------------------
 Roles = dict[str, tuple[int, ...]]  # role -> bone indices, root to tip
+# A detached end (by name) -> what the bone it ends may be called.
+_END_OF = {"foot": "lower_leg", "hand": "lower_arm"}
+
+
+def _limb_end(bones: RigBones, bone: int) -> np.ndarray:
+    """Where a childless limb bone ends: its tail, or where a bone as long as its parent's
+    segment, continuing it, would end (imports without tails give bones any length)."""
+    head = bones.heads[bone]
+    own = bones.tails[bone] - head
+    segment = head - bones.heads[bones.parents[bone]]
+    return head + (own if np.linalg.norm(own) >= 0.5 * np.linalg.norm(segment) else segment)
+
+
+def _reattach_ends(bones: RigBones, readings, ends: set[int], notes: list[str]) -> RigBones:
+    """The rig with each detached foot or hand as the child of the limb it ends (see the
+    module doc): a sided bone of ``ends`` (named ``foot`` or ``hand``) with no ancestor
+    named for a limb goes under the childless bone, named for no other part nor the other
+    side, whose end (:func:`_limb_end`) lies nearest its head, within half its length."""
+    parents = bones.parents.copy()
+    has_children = np.zeros(len(parents), bool)
+    has_children[parents[parents >= 0]] = True
+
+    def named_limb(bone: int) -> bool:
+        return bool(readings[bone].side and readings[bone].roles)
+
+    for end in sorted(ends):
+        reading = readings[end]
+        if not reading.side:
+            continue
+        above = [end]
+        while parents[above[-1]] >= 0:
+            above.append(int(parents[above[-1]]))
+        if any(named_limb(b) for b in above[1:]):
+            continue
+        wanted = _END_OF[reading.roles[0]]
+        candidates = []
+        for bone in np.flatnonzero(~has_children & (bones.parents >= 0)):
+            other = readings[bone]
+            if bone == end or other.side not in ("", reading.side):
+                continue
+            if other.roles and wanted not in other.roles:
+                continue
+            target = _limb_end(bones, bone)
+            length = np.linalg.norm(target - bones.heads[bone])
+            miss = np.linalg.norm(bones.heads[end] - target)
+            if miss <= 0.5 * length:
+                candidates.append((miss / length, int(bone)))
+        if candidates:
+            limb = min(candidates)[1]
+            parents[end], has_children[limb] = limb, True
+            held = bones.names[bones.parents[end]] if bones.parents[end] >= 0 else "nothing"
+            notes.append(f"{bones.names[end]} ends {bones.names[limb]}'s limb, by its name "
+                         f"and where it lies (the rig parents it to {held})")
+    if np.array_equal(parents, bones.parents):
+        return bones
+    return RigBones(bones.names, parents, bones.heads, bones.tails, bones.up, bones.forward)
 
 
 @dataclass(frozen=True)
@@ -432,7 +498,8 @@ def _segment_leg(tree: _Tree, first: int, up: np.ndarray) -> _Leg:
 
 
 def _segment_arm(
-    tree: _Tree, first: int, forward: np.ndarray, named_thumbs: set[int], end_sites: bool
+    tree: _Tree, first: int, forward: np.ndarray, named_thumbs: set[int], end_sites: bool,
+    readings,
 ) -> tuple[Roles, bool]:
     """Shoulder, upper arm, forearm, hand and digits of the arm that starts at ``first``,
     and whether a thumb name overruled the thumb's direction.
@@ -440,7 +507,8 @@ def _segment_arm(
     The wrist is where the fingers branch (a forearm never passes a branch), else
     where the halves from the shoulder are most even and the rest (the hand) is
     shorter than the forearm; the last bone is no hand if the rig ends its chains
-    with end-site bones."""
+    with end-site bones. Where bones of the arm are named for the upper arm or forearm,
+    a split that gives those roles to other bones costs more."""
     line = tree.line(first)
     points = tree.points(line)
     distance = _distances(points)
@@ -452,10 +520,16 @@ def _segment_arm(
     c, b, a = np.meshgrid(*[np.arange(len(line))] * 3, indexing="ij")
     upper, lower = distance[a, b], distance[b, c]
     valid = (a < b) & (b < c) & (c >= 2) & (c < last) & (upper > 0) & (lower > 0)
+    # Names settle splits the lengths leave open (a shoulder as long as the hand).
+    unnamed = {}
+    for role in ("upper_arm", "lower_arm"):
+        named = np.array([readings[bone].roles[:1] == (role,) for bone in line])
+        unnamed[role] = ~named if named.any() else np.zeros(len(line), bool)
     with np.errstate(divide="ignore", invalid="ignore"):
         cost = np.abs(np.log(upper / lower)) - 0.3 * branches[c]
         cost += 0.5 * (passed_before[c] - passed_before[b + 1])
         cost += np.maximum(0.0, np.log(beyond[c] / lower))
+        cost += 0.5 * (unnamed["upper_arm"][a] + unnamed["lower_arm"][b])
     cost = np.where(valid, cost, np.inf)
     if not np.isfinite(cost).any():
         return {}, False
@@ -668,13 +742,16 @@ class Humanoid:
 def detect_humanoid(bones: RigBones) -> Humanoid:
     """A rig's bones -> humanoid roles (see the module doc). Raises
     :class:`NotHumanoidError` for a rig that is not a humanoid."""
-    tree = _Tree(bones)
     readings = [read_bone_name(name) for name in bones.names]
-    torso = _find_torso(tree)
+    named_ends = {b for b, reading in enumerate(readings) if reading.roles[:1] in (
+        (role,) for role in _END_OF)}
+    reattached: list[str] = []
+    tree = _Tree(_reattach_ends(bones, readings, named_ends, reattached))
+    torso = _find_torso(tree, named_ends)
     legs = [_segment_leg(tree, limb, torso.up) for limb in torso.legs.limbs]
     forward, facing = _facing(legs, tree, bones, torso.up)
     left = np.cross(torso.up, forward)
-    notes = [facing]
+    notes = [facing, *reattached]
     roles: Roles = {}
     levels: dict[str, str] = {}
     named_thumbs = {b for b, reading in enumerate(readings) if "thumb" in reading.roles}
@@ -700,7 +777,8 @@ def detect_humanoid(bones: RigBones) -> Humanoid:
     end_sites = all(leg.ankle is not None and len(leg.line) - leg.ankle >= 3 for leg in legs)
     arm_sides, arm_level = _sides(tree, torso.arms, left, readings, "arms", notes)
     for limb, side in zip(torso.arms.limbs, arm_sides, strict=True):
-        record(side, arm_level, *_segment_arm(tree, limb, forward, named_thumbs, end_sites))
+        record(side, arm_level, *_segment_arm(tree, limb, forward, named_thumbs, end_sites,
+                                                 readings))
     axial = _torso_roles(tree, torso, end_sites)
     by_names = _axial_by_names(tree, axial, readings, notes)
     for role, chain in axial.items():

@@ -280,6 +280,47 @@ def bone_order(parents: np.ndarray) -> list[int]:
     return order
 
 
+def carried_bones(binding: RigBinding, parents: np.ndarray) -> dict[int, int]:
+    """Mapped bones the rig does not hang from the bone of their canonical parent joint
+    (game rigs' IK feet and hands, parented to the root or a control bone): bone ->
+    the bone that should carry it (its nearest mapped canonical ancestor's). (B,) -> {}"""
+    skeleton, bones = binding.skeleton, binding.joint_bones
+
+    def rig_ancestors(b: int) -> set[int]:
+        found = set()
+        while parents[b] >= 0:
+            b = int(parents[b])
+            found.add(b)
+        return found
+
+    carried = {}
+    for j in range(1, skeleton.num_joints):
+        if bones[j] < 0:
+            continue
+        a = int(skeleton.parents[j])
+        while a > 0 and bones[a] < 0:
+            a = int(skeleton.parents[a])
+        if bones[a] >= 0 and bones[a] != bones[j] and bones[a] not in rig_ancestors(bones[j]):
+            carried[int(bones[j])] = int(bones[a])
+    return carried
+
+
+def _pose_order(parents: np.ndarray, carriers: dict[int, int]) -> list[int]:
+    """Bones so that each comes after its parent and after the bone that carries it."""
+    order, placed = [], set()
+    pending = bone_order(parents)
+    while pending:
+        ready = [b for b in pending if (parents[b] < 0 or parents[b] in placed)
+                 and carriers.get(b, b) in placed | {b}]
+        if not ready:
+            raise ValueError("bones carry each other in a loop; map them differently")
+        for b in ready:
+            order.append(b)
+            placed.add(b)
+        pending = [b for b in pending if b not in placed]
+    return order
+
+
 def bone_basis_from_targets(
     parents: np.ndarray,
     rest_local: np.ndarray,
@@ -287,6 +328,7 @@ def bone_basis_from_targets(
     held_basis: np.ndarray,
     target_rotations: dict[int, np.ndarray],
     root_target: tuple[int, np.ndarray] | None = None,
+    carriers: dict[int, int] | None = None,
 ) -> np.ndarray:
     """Basis matrices that put chosen bones at world rotations through the rig's hierarchy.
 
@@ -294,16 +336,20 @@ def bone_basis_from_targets(
     matrices, ``object_world`` (4, 4) the object's world matrix (held still),
     ``held_basis`` (B, 4, 4) the basis every bone keeps where not targeted (its
     location and scale are kept by targeted bones too), ``target_rotations``
-    {bone: (T, 3, 3) world rotation}, ``root_target`` (bone, (T, 3) world head).
-    Returns (T, B, 4, 4). Bones inherit rotation and scale fully (Blender's default).
+    {bone: (T, 3, 3) world rotation}, ``root_target`` (bone, (T, 3) world head),
+    ``carriers`` {bone: carrier}: a bone whose head keeps the place it has in its
+    carrier's frame in the held pose (:func:`carried_bones`), wherever its own parent
+    goes. Returns (T, B, 4, 4). Bones inherit rotation and scale fully (Blender's default).
     """
+    carriers = carriers or {}
     frames = len(next(iter(target_rotations.values())))
     to_armature = np.linalg.inv(object_world)
     object_rotation = rotation_part(object_world)
     held_basis = np.asarray(held_basis, dtype=np.float64)
+    held_pose = pose_from_basis(parents, rest_local, held_basis[None])[0]
     basis = np.broadcast_to(held_basis, (frames,) + held_basis.shape).copy()
     pose = np.empty_like(basis)
-    for b in bone_order(parents):
+    for b in _pose_order(parents, carriers):
         p = parents[b]
         if p >= 0:
             parent_frame = pose[:, p] @ np.linalg.inv(rest_local[p]) @ rest_local[b]
@@ -318,8 +364,14 @@ def bone_basis_from_targets(
                 @ target_rotations[b]
             )
             location = np.broadcast_to(held[:3, 3], (frames, 3))
+            head = None
             if root_target is not None and root_target[0] == b:
                 head = root_target[1] @ to_armature[:3, :3].T + to_armature[:3, 3]
+            elif b in carriers:
+                c = carriers[b]
+                in_carrier = np.linalg.solve(held_pose[c], held_pose[b][:, 3])
+                head = (pose[:, c] @ in_carrier)[:, :3]
+            if head is not None:
                 local_head = np.linalg.solve(
                     parent_frame, np.concatenate([head, np.ones((frames, 1))], 1)[..., None]
                 )
@@ -327,6 +379,19 @@ def bone_basis_from_targets(
             basis[:, b] = compose_transforms(location, rotation, scale)
         pose[:, b] = parent_frame @ basis[:, b]
     return basis
+
+
+def pose_from_basis(parents: np.ndarray, rest_local: np.ndarray, basis: np.ndarray) -> np.ndarray:
+    """Armature-space pose matrices of every bone from their basis matrices (Blender's
+    default inheritance). (B,), (B, 4, 4), (T, B, 4, 4) -> (T, B, 4, 4)."""
+    pose = np.empty_like(basis)
+    for b in bone_order(parents):
+        p = parents[b]
+        if p < 0:
+            pose[:, b] = rest_local[b] @ basis[:, b]
+        else:
+            pose[:, b] = pose[:, p] @ np.linalg.inv(rest_local[p]) @ rest_local[b] @ basis[:, b]
+    return pose
 
 
 # ---- rotation channels -----------------------------------------------------------

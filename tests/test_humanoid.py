@@ -519,3 +519,73 @@ def test_bad_bone_arrays_are_refused():
         RigBones(("a", "b"), np.array([-1]), np.zeros((2, 3)), np.ones((2, 3)))
     with pytest.raises(ValueError, match="parent index is out of range"):
         RigBones(("a",), np.array([3]), np.zeros((1, 3)), np.ones((1, 3)))
+
+
+# ---- feet (hands) the rig parents elsewhere -------------------------------------------
+def game_rig_with_detached_feet(foot_offset=(0.0, 0.0, 0.0), detached_hands=False) -> Builder:
+    """Built like Quaternius' characters (glTF: every bone a point): Bone (ground) -> Body ->
+    Hips -> Abdomen -> Torso -> Neck -> Head, the arms under Torso (the thumb off the
+    forearm), two-bone legs under Body, and the feet and pole targets children of Bone."""
+    b = Builder()
+
+    def point(name, head, parent, tail=(0, 0, 0.01)):
+        return b.bone(name, head, np.add(head, tail), parent)
+
+    parent = point("Bone", (0, 0, 0), None)
+    body = point("Body", (0, -0.11, 2.12), parent)
+    parent = body
+    for name, head in (("Hips", (0, 0, 1.96)), ("Abdomen", (0, 0.08, 2.34)),
+                       ("Torso", (0, 0.08, 3.11)), ("Neck", (0, 0.02, 3.8)),
+                       ("Head", (0, 0.01, 4.12))):
+        parent = point(name, head, parent)
+    for side in ("left", "right"):
+        s = side[0].upper()
+        arm = mirrored([(0.32, 0.13, 3.49), (0.63, 0.13, 3.71), (1.64, 0.22, 3.65),
+                        (2.73, 0.24, 3.7), (2.99, 0.23, 3.7), (3.15, 0.23, 3.7)], side)
+        parent = "Torso"
+        for name, head in zip(("Shoulder", "UpperArm", "LowerArm"), arm[:3], strict=True):
+            parent = point(f"{name}.{s}", head, parent)
+        hand = point(f"Hand.{s}" if detached_hands else f"Palm.{s}", arm[3],
+                     "Bone" if detached_hands else parent)
+        point(f"Fingers.{s}", arm[5], point(f"MiddleHand.{s}", arm[4], hand))
+        thumb = mirrored([(2.52, 0.02, 3.63), (2.62, -0.12, 3.54)], side)
+        # A detached hand carries its thumb, leaving the forearm childless.
+        point(f"Thumb2.{s}", thumb[1],
+              point(f"Thumb.{s}", thumb[0], hand if detached_hands else parent))
+        leg = mirrored([(0.53, 0.07, 1.74), (0.53, -0.05, 0.8), np.add((0.53, 0.14, 0.02),
+                                                                       foot_offset)], side)
+        point(f"LowerLeg.{s}", leg[1], point(f"UpperLeg.{s}", leg[0], body))
+        point(f"Foot.{s}", leg[2], "Bone", tail=(0, -0.01, 0))  # IK-driven, off the root
+        point(f"PoleTarget.{s}", mirrored([(0.52, -1.05, 0.71)], side)[0], "Bone")
+    return b
+
+
+def test_feet_parented_to_the_root_end_their_two_bone_legs():
+    found = detect_humanoid(game_rig_with_detached_feet().rig())
+    for side, s in (("left", "L"), ("right", "R")):
+        assert {role: found.roles.get(f"{side}.{role}") for role in (
+            "upper_leg", "lower_leg", "foot", "shoulder", "upper_arm", "lower_arm", "hand")} == {
+            "upper_leg": (f"UpperLeg.{s}",), "lower_leg": (f"LowerLeg.{s}",),
+            "foot": (f"Foot.{s}",), "shoulder": (f"Shoulder.{s}",),
+            "upper_arm": (f"UpperArm.{s}",), "lower_arm": (f"LowerArm.{s}",),
+            "hand": (f"Palm.{s}",)}
+        assert f"Foot.{s} ends LowerLeg.{s}'s limb" in " ".join(found.notes)
+        assert found.levels[f"{side}.foot"] == AGREE
+    assert (found.roles["hips"], found.roles["chest"], found.roles["head"]) == (
+        ("Body",), ("Torso",), ("Head",))
+    assert set(REQUIRED_JOINTS["h36m"]) <= set(found.joints("h36m").joints)
+
+
+def test_hands_parented_to_the_root_end_their_arms():
+    found = detect_humanoid(game_rig_with_detached_feet(detached_hands=True).rig())
+    assert (found.roles["left.lower_arm"], found.roles["left.hand"]) == (
+        ("LowerArm.L",), ("Hand.L",))
+    assert found.roles["right.hand"] == ("Hand.R",)
+    assert "Hand.R ends LowerArm.R's limb" in " ".join(found.notes)
+
+
+def test_a_foot_away_from_the_lower_legs_end_is_not_taken():
+    """A foot named so but half a leg off where the lower leg ends stays apart: the
+    two-bone legs are then no limbs and the rig is refused."""
+    with pytest.raises(NotHumanoidError, match="only one pair of limbs"):
+        detect_humanoid(game_rig_with_detached_feet(foot_offset=(0.0, 0.5, 0.0)).rig())

@@ -12,6 +12,7 @@ import pytest
 bpy = pytest.importorskip("bpy")
 
 from blender_addon import actions, mapping, rig  # noqa: E402
+from motion_core import retarget  # noqa: E402
 from motion_core.datasets import cmu_take, h36m_take, load_take  # noqa: E402
 from motion_core.kinematics import CANONICAL_TO_BLENDER as C  # noqa: E402
 from motion_core.kinematics import (  # noqa: E402
@@ -233,6 +234,36 @@ def test_reading_at_fractional_times_includes_drivers_and_constraints(scene):
     head_global = forward_kinematics_with_rotations(read.frames, H36M)[1][:, H36M.index("Head")]
     copied = C.T @ np.array(target.matrix_world)[:3, :3] @ rest["Head"].T @ C
     assert geodesic_angle(head_global, np.broadcast_to(copied, head_global.shape)).max() <= 1e-4
+
+
+def test_feet_the_rig_hangs_from_its_root_follow_the_legs(takes, scene):
+    """Game rigs parent IK feet to the root: keys written there must carry each foot
+    with its shin, not leave it where it was at the cut."""
+    frames = takes["h36m"]
+    source = build_rig(H36M, name="Source")
+    key_take(source, frames)
+    truth = rig.read_motion(source, rig.bind(source, H36M), np.arange(1, 31))
+    obj = build_rig(H36M, name="IK feet")
+    bpy.context.view_layer.objects.active = obj
+    bpy.ops.object.mode_set(mode="EDIT")
+    for side in ("Left", "Right"):
+        foot = obj.data.edit_bones[f"{side}Foot"]
+        foot.use_connect = False
+        foot.parent = obj.data.edit_bones["Hips"].parent or obj.data.edit_bones["Hips"]
+    bpy.ops.object.mode_set(mode="OBJECT")
+    binding = rig.bind(obj, H36M)
+    assert set(retarget.carried_bones(binding, rig.RigLayout.of(obj).parents)) == {
+        [pb.name for pb in obj.pose.bones].index(f"{side}Foot") for side in ("Left", "Right")
+    }
+    actions.assign(obj, rig.write_motion(obj, binding, truth, cut_frame=1, rate_hz=25.0))
+    keys = np.arange(1, 31)
+    read = rig.read_motion(obj, binding, keys)
+    assert max_angle(read.expmaps, truth.expmaps) <= 1e-4
+    feet = [H36M.index(f"{side}Foot") for side in ("Left", "Right")]
+    np.testing.assert_allclose(  # where the shins put them, frame after frame
+        joint_heads(obj, H36M, keys)[:, feet], joint_heads(source, H36M, keys)[:, feet],
+        atol=1e-4,
+    )
 
 
 # ---- a BVH from Blender's bundled importer -------------------------------------------
