@@ -155,15 +155,20 @@ class Scores:
         count += mask.sum(0)
 
 
-def score_take(windows, predictions, skeleton, rate, scores):
-    """Add one take's windows to every predictor's scores."""
+def score_take(windows, predictions, skeleton, rate, scores, joints=None):
+    """Add one take's windows to every predictor's scores. Error, speed and periods are
+    measured on ``joints`` (indices; default all: a rig's unmapped joints are not keyed)."""
+
+    def measured(positions):  # (..., J, 3) -> (..., len(joints), 3)
+        return positions if joints is None else positions[..., joints, :]
+
     horizon = windows.future.shape[1]
     mask = np.arange(horizon) < windows.truth_rows[:, None]
     observed_zeroed = forward_kinematics(windows.observed, skeleton, zero_root=True)
     truth_zeroed = forward_kinematics(windows.future, skeleton, zero_root=True)
-    last = observed_zeroed[:, -1:]
-    truth_speed = joint_speed(np.concatenate([last, truth_zeroed], 1), rate)
-    observed_speed = joint_speed(observed_zeroed, rate).mean(1)
+    last = measured(observed_zeroed[:, -1:])
+    truth_speed = joint_speed(np.concatenate([last, measured(truth_zeroed)], 1), rate)
+    observed_speed = joint_speed(measured(observed_zeroed), rate).mean(1)
     feet = [skeleton.index(name) for name in FEET]
     observed_rows = windows.observed.shape[1]
     short = min(int(round(SHORT_S * rate)), horizon)
@@ -179,11 +184,13 @@ def score_take(windows, predictions, skeleton, rate, scores):
     for rows, zeroed, n in zip(observed_and_truth, zeroed_and_truth, truth_rows, strict=True):
         world = world_positions(rows, zeroed, skeleton)[observed_rows : observed_rows + n]
         truth_sliding.append(np.nanmean(foot_sliding(world, feet, rate)))
-    observed_periods = [period(o, OBSERVED_MIN_CYCLES) for o in observed_zeroed] if gait else []
+    observed_periods = (
+        [period(o, OBSERVED_MIN_CYCLES) for o in measured(observed_zeroed)] if gait else []
+    )
     for name, predicted in predictions.items():
         zeroed = copy_duplicate_joints(forward_kinematics(predicted, skeleton, True), skeleton)
-        error = np.linalg.norm(zeroed - truth_zeroed, axis=-1).mean(-1)  # (N, H)
-        speed = joint_speed(np.concatenate([last, zeroed], 1), rate)
+        error = np.linalg.norm(measured(zeroed - truth_zeroed), axis=-1).mean(-1)  # (N, H)
+        speed = joint_speed(np.concatenate([last, measured(zeroed)], 1), rate)
         scores[name].add(windows.action, error, speed, truth_speed, mask, observed_speed)
         for i, rows in enumerate(predicted):
             span = slice(observed_rows, observed_rows + truth_rows[i])
@@ -195,9 +202,9 @@ def score_take(windows, predictions, skeleton, rate, scores):
             sliding = np.nanmean(foot_sliding(world[span], feet, rate))
             scores[name].sliding.append((sliding, truth_sliding[i]))
             if gait:
-                truth = truth_zeroed[i, : truth_rows[i]]
+                truth = measured(truth_zeroed[i, : truth_rows[i]])
                 truth_period = period(truth) if len(truth) >= 8 else None
-                predicted_periods = period(zeroed[i, :short]), period(zeroed[i])
+                predicted_periods = period(measured(zeroed[i, :short])), period(measured(zeroed[i]))
                 scores[name].periods.append((observed_periods[i], *predicted_periods, truth_period))
 
 
@@ -309,7 +316,7 @@ def _number(value, decimals=1):
     return "–" if value is None or not np.isfinite(value) else f"{value:.{decimals}f}"
 
 
-def markdown(dataset, summaries, spans, settings, horizon_s, missing):
+def markdown(dataset, summaries, spans, settings, horizon_s, missing, grouped_by="action"):
     labels = [f"{a:g}-{b:g} s" for a, b in spans]
     whole = f"0-{horizon_s:g} s"
     first = next(iter(summaries.values()))
@@ -370,9 +377,9 @@ def markdown(dataset, summaries, spans, settings, horizon_s, missing):
     for column in columns:
         lines += [
             "",
-            f"MPJPE (mm) per action, {labels[column]}:",
+            f"MPJPE (mm) per {grouped_by}, {labels[column]}:",
             "",
-            "| action | " + " | ".join(summaries) + " |",
+            f"| {grouped_by} | " + " | ".join(summaries) + " |",
             "|---|" + "---|" * len(summaries),
         ]
         for action in actions:

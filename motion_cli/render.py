@@ -34,6 +34,7 @@ import bpy
 import numpy as np
 from mathutils import Matrix, Vector
 
+from blender_addon import mapping
 from blender_addon.ghost import GHOST_COLOR
 from motion_cli import body, plot, raster
 
@@ -136,8 +137,9 @@ def _bone_shapes(
 ) -> tuple[bpy.types.Object, bpy.types.Object]:
     """Solid shapes following ``armature``'s pose: an octahedron along each deforming
     bone (every bone where none deforms) and a ball at each joint. -> (bones, joints)."""
-    bones = [b for b in armature.data.bones if b.use_deform and b.length > 1e-6]
-    bones = bones or [b for b in armature.data.bones if b.length > 1e-6]
+    body_bones = {b.name for b in _root(armature).bone.children_recursive} | {_root(armature).name}
+    shown = [b for b in armature.data.bones if b.name in body_bones and b.length > 1e-6]
+    bones = [b for b in shown if b.use_deform] or shown  # not the ground or control bones
     sphere, sphere_faces = body.unit_sphere()
     ball = 0.8 * thickness * sphere
     ends = [(b, b.head_local) for b in bones] + [(b, b.tail_local) for b in bones if not b.children]
@@ -213,7 +215,13 @@ def _rest_extent(armature) -> float:
 
 # ---- measuring the figures -----------------------------------------------------
 def _root(armature) -> bpy.types.PoseBone:
-    """The top bone with the most bones below it (the hips, past a control root)."""
+    """The hips: the bone the stored mapping gives the skeleton's root (a rig may carry
+    them under a ground or control bone that stays put while they travel), else the
+    top bone with the most bones below it."""
+    for skeleton in mapping.PRESETS:
+        hips = (mapping.stored_mapping(armature.data, skeleton) or {}).get("Hips")
+        if hips in armature.pose.bones:
+            return armature.pose.bones[hips]
     tops = [b for b in armature.pose.bones if b.parent is None]
     return max(tops, key=lambda b: len(b.children_recursive))
 
