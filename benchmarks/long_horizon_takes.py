@@ -37,7 +37,7 @@ from pathlib import Path
 import bpy
 import numpy as np
 from long_horizon import Scores, TakeWindows, markdown, parse_windows, score_take, summarise
-from real_takes import CORPUS, MANIFEST  # (and puts the checkout first on sys.path)
+from real_takes import CORPUS, chosen_takes  # (and puts the checkout first on sys.path)
 
 from blender_addon import actions, rig, session
 from motion_cli.batch import load_input
@@ -207,14 +207,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cuts", type=int, default=3, help="cuts per take (default 3)")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/long_horizon"))
     args = parser.parse_args(argv)
-    if args.cuts < 1:
-        parser.error("--cuts needs at least 1")
-    takes = json.loads(MANIFEST.read_text())["takes"]
-    if args.takes:
-        unknown = set(args.takes) - {t["id"] for t in takes}
-        if unknown:
-            parser.error(f"no takes {sorted(unknown)} in {MANIFEST}")
-        takes = [t for t in takes if t["id"] in args.takes]
+    takes = chosen_takes(parser, args)
     settings = predictor_settings(args.model, args.skeleton)
     by_horizon = defaultdict(list)  # horizon -> (label, Cuts) per take
     records, not_evaluated = {}, []

@@ -270,6 +270,20 @@ def markdown_table(rows: list[dict], model: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def chosen_takes(parser: argparse.ArgumentParser, args: argparse.Namespace) -> list[dict]:
+    """The manifest's takes that ``--takes`` names (all by default), after checking
+    ``--cuts``; a wrong name or count ends the command line with the parser's error."""
+    if args.cuts < 1:
+        parser.error("--cuts needs at least 1")
+    takes = json.loads(MANIFEST.read_text())["takes"]
+    if args.takes:
+        unknown = set(args.takes) - {t["id"] for t in takes}
+        if unknown:
+            parser.error(f"no takes {sorted(unknown)} in {MANIFEST}")
+        takes = [t for t in takes if t["id"] in args.takes]
+    return takes
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument(
@@ -282,14 +296,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cuts", type=int, default=4, help="cuts per take (default 4)")
     parser.add_argument("--out", type=Path, help="write the results as JSON here")
     args = parser.parse_args(argv)
-    if args.cuts < 1:
-        parser.error("--cuts needs at least 1")
-    takes = json.loads(MANIFEST.read_text())["takes"]
-    if args.takes:
-        unknown = set(args.takes) - {t["id"] for t in takes}
-        if unknown:
-            parser.error(f"no takes {sorted(unknown)} in {MANIFEST}")
-        takes = [t for t in takes if t["id"] in args.takes]
+    takes = chosen_takes(parser, args)
     rows = []
     for i, take in enumerate(takes, start=1):
         rows.append(judge_take(take, args.model, args.cuts, args.skeleton))
