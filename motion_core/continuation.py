@@ -57,10 +57,11 @@ ROOT_MODES = ("continue", "in_place")
 # The window the root's speed and turn rate come from: about two gait cycles, so the
 # pelvis's own sway from step to step (10-20 degrees of yaw) is not taken for a turn.
 ROOT_HISTORY_SECONDS = 2.0
-# A walk that turns keeps turning; a body that turns on the spot (a kick, a spin) is
-# moving, not walking a curve: the turn goes on in full from the upper ground speed,
-# not at all below the lower one.
-TURN_SPEEDS_MM_S = (100.0, 300.0)
+# A walk that turns keeps turning; a body that turns on the spot or while it shifts
+# its weight (a kick, a spin) is moving, not walking a curve: the turn goes on in full
+# from the upper ground speed, not at all below the lower one. (On the corpus the walks
+# travel at 1.0-2.0 m/s, a kick shifts at 0.1-0.3 m/s while turning at up to 4 rad/s.)
+TURN_SPEEDS_MM_S = (300.0, 800.0)
 TURN_FADE_SECONDS = 0.5
 MAX_HORIZON_SECONDS = 60.0
 MAX_BLEND_SECONDS = 1.0
@@ -397,7 +398,7 @@ def continue_motion_steps(
     returns the :class:`Continuation`."""
     model = yield from _model_rows(history, predictor, horizon, remove_drift)
     predicted, method = model.predicted, predictor.name
-    if _hands_over_to_history(model.rows, horizon, rate_hz, long_method):
+    if _hands_over_to_history(model.rows, predictor, horizon, rate_hz, long_method):
         predicted = hand_over_to_history(model.rows, predicted, rate_hz)
         method += f", then the take's own cycle from {HANDOVER_S:g} s"
     return _continuation(model, predicted, method, blend_rows, root, rate_hz)
@@ -430,7 +431,7 @@ def continue_variations_steps(
             "or make one continuation"
         )
     model = yield from _model_rows(history, predictor, horizon, remove_drift)
-    periodic = _hands_over_to_history(model.rows, horizon, rate_hz, long_method)
+    periodic = _hands_over_to_history(model.rows, predictor, horizon, rate_hz, long_method)
     first = model.predicted
     method = predictor.name
     if periodic:
@@ -487,11 +488,15 @@ def _model_rows(history: CanonicalMotion, predictor, horizon: int, remove_drift:
                       predictor)
 
 
-def _hands_over_to_history(rows: np.ndarray, horizon: int, rate_hz: float, long_method: str):
+def _hands_over_to_history(
+    rows: np.ndarray, predictor, horizon: int, rate_hz: float, long_method: str
+) -> bool:
     """Whether the continuation goes on with the take's own cycle after the model's
-    first :data:`HANDOVER_S`: asked for, reaching past it, and a history that repeats."""
+    first :data:`HANDOVER_S`: asked for, a trained model (a baseline stays itself),
+    reaching past it, and a history that repeats."""
     return (
         long_method == "history-if-periodic"
+        and predictor.name not in BASELINES
         and horizon > HANDOVER_S * rate_hz
         and len(rows) >= min_history_rows(rate_hz)
         and is_periodic(rows, rate_hz)

@@ -245,3 +245,13 @@ def test_a_motionless_take_stays_still_once_the_models_drift_is_removed():
 
     assert moved(continue_motion(still, predictor, 25)) < 1e-6
     assert moved(continue_motion(still, predictor, 25, remove_drift=False)) > 0.05
+
+
+def test_a_baseline_stays_itself_past_the_models_lead():
+    motion = walk_motion(H36M, seconds=8.0)  # a take that repeats
+    history = CanonicalMotion(motion.root_positions[:100], motion.expmaps[:100])
+    held = continue_motion(history, runtime.load("zero-velocity"), 50, blend_rows=0)
+    assert held.method == "zero-velocity"
+    np.testing.assert_allclose(
+        held.motion.expmaps[:, 1:], history.expmaps[-1:, 1:].repeat(51, 0), atol=1e-12
+    )
