@@ -33,7 +33,7 @@ class MotionSettings(bpy.types.PropertyGroup):
     cut_frame: bpy.props.IntProperty(name="Cut frame", default=1, description="Last observed frame")
     horizon: bpy.props.FloatProperty(
         name="Horizon", default=1.0, min=0.01, max=MAX_HORIZON_SECONDS, soft_max=10.0,
-        description="How far to predict; quality falls past about 1 s",
+        description="How far to predict; past about 1 s only a take that repeats keeps its pace",
     )
     horizon_unit: bpy.props.EnumProperty(name="Unit", items=HORIZON_UNITS, default="SECONDS")
     root_motion: bpy.props.EnumProperty(name="Root motion", items=ROOT_ITEMS, default="continue")
@@ -42,7 +42,7 @@ class MotionSettings(bpy.types.PropertyGroup):
         description="How long the prediction eases in from the observed motion",
     )
     long_method: bpy.props.EnumProperty(
-        name="Past 1 s", items=[(key, key.replace("-", " ").capitalize(), text)
+        name="After the model's lead", items=[(key, key.replace("-", " ").capitalize(), text)
                                 for key, text in LONG_METHODS.items()],
         default="history-if-periodic",
         description="How a continuation goes on past the model's first moments",

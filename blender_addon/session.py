@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import bpy
 import numpy as np
 
+from motion_core.baselines import BASELINES
 from motion_core.continuation import (
     CYCLE_HISTORY_SECONDS,
     DEFAULT_SKELETON,
@@ -154,12 +155,17 @@ def prepare(
     warnings = []
     if available < count:
         warnings.append(f"history padded: only {clock.seconds(available - 1):.2f} s before the cut")
-    if settings.horizon_seconds > 1.0 + 1e-6:
-        warnings.append("past about 1 s, predictions lose quality")
+    # The take plays at the cut while the rig is bound: a rig whose rest pose is no
+    # figure is bound to its pose, which must be the take's, not a previous result's.
+    current = scene.frame_current, scene.frame_subframe
     try:
-        binding = rig.bind(obj, get_skeleton(skeleton_name))
+        with playing(obj, source):
+            scene.frame_set(cut)
+            binding = rig.bind(obj, get_skeleton(skeleton_name))
     except (mapping.MappingError, ValueError) as error:
         raise ContinuationError(str(error)) from None
+    finally:
+        scene.frame_set(current[0], subframe=current[1])
     # Up to CYCLE_HISTORY_SECONDS where the take has it; inside the take, its first
     # pose repeated where it is shorter than HISTORY_SECONDS. The take itself plays
     # while it is read, not a previous result assigned in its place.
@@ -242,7 +248,7 @@ def commit(plan: Plan, continuations: list[Continuation]) -> Result:
         keys = clock.key_frames(cut, plan.horizon)
         out = Result(keyed[0], first.model, plan.binding.skeleton.name, cut,
                      keys[keys > cut], first.method,
-                     warnings=[*plan.warnings, *first.warnings])
+                     warnings=[*plan.warnings, *first.warnings, *_pace_warning(plan, first)])
         truth_rows = np.arange(1, plan.horizon + 1)
         truth_rows = truth_rows[clock.row_instants(cut, plan.horizon) <= plan.end_frame + 1e-6]
         errors = [None] * len(keyed)
@@ -277,6 +283,19 @@ def commit(plan: Plan, continuations: list[Continuation]) -> Result:
         "cut_frame": int(cut), "variations": out.variations, **out.variations[0],
     }
     return out
+
+
+def _pace_warning(plan: Plan, continuation: Continuation) -> list[str]:
+    """Past about a second a model slows towards its training data's mean pose; only a
+    take that repeats goes on at its own pace (its cycle takes over)."""
+    if (
+        plan.settings.horizon_seconds <= 1.0 + 1e-6
+        or continuation.method != continuation.model  # the take's cycle took over
+        or continuation.model in BASELINES  # a baseline is what it is
+    ):
+        return []
+    return ["past about 1 s the motion slows down: the take does not repeat, so its own "
+            "cycle cannot take over from the model"]
 
 
 def _variation_state(name: str, method: str, error) -> dict:

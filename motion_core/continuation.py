@@ -389,13 +389,15 @@ def _global_root(motion: CanonicalMotion) -> tuple[np.ndarray, np.ndarray]:
 
 def continue_motion_steps(
     history: CanonicalMotion, predictor, horizon: int, blend_rows: int = 3,
-    root: str = "continue", rate_hz: float = 25.0, long_method: str = "history-if-periodic",
-    remove_drift: bool = True,
+    root: str = "continue", rate_hz: float | None = None,
+    long_method: str = "history-if-periodic", remove_drift: bool = True,
 ):
     """Continue ``history`` (T rows at ``rate_hz``, absolute root, the last at the cut)
     by ``horizon`` rows; past the model's first moments as ``long_method`` says. A
     generator: yields the fraction predicted after each pass of the predictor, and
-    returns the :class:`Continuation`."""
+    returns the :class:`Continuation`. ``rate_hz`` defaults to the predictor's own
+    (:func:`model_rate`)."""
+    rate_hz = rate_hz or _rate_of(history, predictor)
     model = yield from _model_rows(history, predictor, horizon, remove_drift)
     predicted, method = model.predicted, predictor.name
     if _hands_over_to_history(model.rows, predictor, horizon, rate_hz, long_method):
@@ -406,8 +408,8 @@ def continue_motion_steps(
 
 def continue_variations_steps(
     history: CanonicalMotion, predictor, horizon: int, count: int, blend_rows: int = 3,
-    root: str = "continue", rate_hz: float = 25.0, long_method: str = "history-if-periodic",
-    remove_drift: bool = True,
+    root: str = "continue", rate_hz: float | None = None,
+    long_method: str = "history-if-periodic", remove_drift: bool = True,
 ):
     """``count`` different continuations of one cut (the same options as
     :func:`continue_motion_steps`): the first is exactly :func:`continue_motion_steps`'s;
@@ -419,6 +421,12 @@ def continue_variations_steps(
     matches (the first's warnings say so). Raises :class:`ContinuationError`
     where no variation can differ (a horizon within the model's lead, a history too
     short to match)."""
+    rate_hz = rate_hz or _rate_of(history, predictor)
+    if predictor.name in BASELINES:
+        raise ContinuationError(
+            f"variations follow a trained model's lead with the take's own history; "
+            f"{predictor.name} is a baseline: pick DGCN or CHA, or make one continuation"
+        )
     if horizon <= LEAD_S * rate_hz:
         raise ContinuationError(
             f"variations differ only after the model's first {LEAD_S:g} s: predict "
@@ -463,6 +471,10 @@ class _ModelRows:
     warnings: tuple[str, ...]
     skeleton: Skeleton
     predictor: object
+
+
+def _rate_of(history: CanonicalMotion, predictor) -> float:
+    return model_rate(predictor, skeleton_for_width(history.frames.shape[-1]).name)
 
 
 def _model_rows(history: CanonicalMotion, predictor, horizon: int, remove_drift: bool):

@@ -1,12 +1,12 @@
-"""The standard exponential-map data sets: files, 25 Hz sequences, normalisation, windows.
+"""The standard exponential-map data sets: files, row rates, normalisation, windows.
 
 Layout under the data root (``../shared/data`` in development and CI)::
 
     h3.6m/dataset/S{subject}/{action}_{subaction}.txt[.gz]     50 Hz, 99 values a row
     cmu_mocap/{train,test}/{action}/{action}_{trial}.txt[.gz]   117 values a row
 
-Both are subsampled by 2 to the models' 25 Hz (rows 0, 2, 4, ...), as Martinez
-et al. and LearnTrajDep do. Missing files are never skipped silently:
+Both are subsampled by 2 (rows 0, 2, 4, ...), as Martinez et al. and LearnTrajDep
+do; :data:`ROW_RATE_HZ` gives the rows' real rate. Missing files are never skipped silently:
 :func:`missing_files` lists every expected file that is absent, and loaders
 raise :class:`MissingDataError` naming the file.
 """
@@ -143,7 +143,8 @@ def read_text_rows(path: str | os.PathLike) -> np.ndarray:
 
 
 def load_take(take: Take, data_root: Path, full_rate: bool = False) -> np.ndarray:
-    """A take's frames, (T, 99) or (T, 117), at 25 Hz unless ``full_rate``."""
+    """A take's rows, (T, 99) or (T, 117), subsampled by 2 (:data:`ROW_RATE_HZ`) unless
+    ``full_rate``."""
     path = take.path(data_root)
     if path is None:
         raise MissingDataError(f"{take} (.txt or .txt.gz) is not under {data_root}")
@@ -202,7 +203,7 @@ def normalization_stats(
 
 def training_stats(dataset: str, data_root: Path) -> tuple[NormalizationStats, list[Take]]:
     """Statistics of the standard training split: H3.6M at the files' full 50 Hz as
-    Martinez et al. compute them, CMU at 25 Hz as LearnTrajDep does. Returns the
+    Martinez et al. compute them, CMU on the subsampled rows as LearnTrajDep does. Returns the
     missing training files too."""
     loaded, missing = load_takes(
         expected_takes(dataset, "train"), data_root, full_rate=dataset == "h36m"

@@ -50,10 +50,11 @@ def min_history_rows(
     rate_hz: float, match_s: float = MATCH_S, min_loop_s: float = MIN_LOOP_S
 ) -> int:
     """Rows of history :func:`continue_history` needs at ``rate_hz``."""
-    return _rows(match_s, rate_hz) + _rows(min_loop_s, rate_hz)
+    return rows_for(match_s, rate_hz) + rows_for(min_loop_s, rate_hz)
 
 
-def _rows(seconds: float, rate_hz: float) -> int:
+def rows_for(seconds: float, rate_hz: float) -> int:
+    """Rows (at least one) that ``seconds`` span at ``rate_hz``."""
     return max(1, int(round(seconds * rate_hz)))
 
 
@@ -106,7 +107,7 @@ def continue_history(
         raise ValueError(f"horizon must be at least one row, got {horizon}")
     frames = len(observed)
     poses = forward_kinematics(observed, skeleton, zero_root=True)  # (T, J, 3)
-    lag, _ = match_lag(poses, _rows(match_s, rate_hz), _rows(min_loop_s, rate_hz))
+    lag, _ = match_lag(poses, rows_for(match_s, rate_hz), rows_for(min_loop_s, rate_hz))
     into_loop = np.arange(horizon) % lag
     source = frames - lag + into_loop  # the history row each output row plays
     matched = frames - 1 - lag  # the history row the cut matched
@@ -233,9 +234,18 @@ def is_periodic(observed: np.ndarray, rate_hz: float) -> bool:
     return period is not None
 
 
+def hand_over_after(
+    predicted: np.ndarray, continuation: np.ndarray, lead_s: float, rate_hz: float
+) -> np.ndarray:
+    """A model's prediction for its first ``lead_s``, crossfaded over
+    :data:`HANDOVER_BLEND_S` into another continuation. (H, W) x2 -> (H, W)."""
+    return hand_over(
+        predicted, continuation, rows_for(lead_s, rate_hz), rows_for(HANDOVER_BLEND_S, rate_hz)
+    )
+
+
 def hand_over_to_history(observed: np.ndarray, predicted: np.ndarray, rate_hz: float) -> np.ndarray:
-    """A model's prediction for its first :data:`HANDOVER_S`, crossfaded over
-    :data:`HANDOVER_BLEND_S` into the take's own continuation. (T, W), (H, W) -> (H, W)."""
+    """A model's prediction for its first :data:`HANDOVER_S`, crossfaded into the take's
+    own continuation. (T, W), (H, W) -> (H, W)."""
     history = continue_history(observed, len(predicted), rate_hz)
-    start = int(round(HANDOVER_S * rate_hz))
-    return hand_over(predicted, history, start, int(round(HANDOVER_BLEND_S * rate_hz)))
+    return hand_over_after(predicted, history, HANDOVER_S, rate_hz)

@@ -709,9 +709,6 @@ class JointMapping:
     levels: dict[str, str]
     notes: tuple[str, ...] = ()
 
-    def summary(self) -> str:
-        return summarize_levels(self.levels, self.skeleton)
-
 
 @dataclass(frozen=True)
 class Humanoid:

@@ -29,12 +29,12 @@ from __future__ import annotations
 import numpy as np
 
 from motion_core.history_match import (
-    HANDOVER_BLEND_S,
     MATCH_S,
     MIN_LOOP_S,
     continue_history,
-    hand_over,
+    hand_over_after,
     match_lag,
+    rows_for,
 )
 from motion_core.kinematics import forward_kinematics
 from motion_core.skeleton import skeleton_for_width
@@ -43,10 +43,6 @@ MIN_GAP_S = 0.3  # distinct matches lie at least this far apart
 # The model leads each variation this long: later than the default's hand-over (0.4 s)
 # because a match other than the best fits the cut less well.
 LEAD_S = 1.0
-
-
-def _rows(seconds: float, rate_hz: float) -> int:
-    return max(1, int(round(seconds * rate_hz)))
 
 
 def distinct_lags(observed: np.ndarray, rate_hz: float, count: int) -> list[int]:
@@ -58,8 +54,8 @@ def distinct_lags(observed: np.ndarray, rate_hz: float, count: int) -> list[int]
     A span is searched by :func:`history_match.match_lag` on the history cut to the
     rows its lags reach back to (the match itself, the last rows, is the same)."""
     poses = forward_kinematics(observed, skeleton_for_width(observed.shape[-1]), zero_root=True)
-    match_rows, gap = _rows(MATCH_S, rate_hz), _rows(MIN_GAP_S, rate_hz)
-    spans = [(_rows(MIN_LOOP_S, rate_hz), len(poses) - match_rows)]  # (shortest, longest)
+    match_rows, gap = rows_for(MATCH_S, rate_hz), rows_for(MIN_GAP_S, rate_hz)
+    spans = [(rows_for(MIN_LOOP_S, rate_hz), len(poses) - match_rows)]  # (shortest, longest)
     chosen = []
     while len(chosen) < count:
         found = [match_lag(poses[-(high + match_rows):], match_rows, low) + (low, high)
@@ -77,7 +73,7 @@ def continue_from_lag(observed: np.ndarray, horizon: int, rate_hz: float, lag: i
     """The take's own continuation played on from the stretch ``lag`` rows back
     (:func:`history_match.continue_history` held to that lag: the history cut to the
     rows it reaches back to). (T, W) -> (horizon, W)."""
-    match_rows = _rows(MATCH_S, rate_hz)
+    match_rows = rows_for(MATCH_S, rate_hz)
     return continue_history(observed[-(lag + match_rows):], horizon, rate_hz,
                             min_loop_s=lag / rate_hz)
 
@@ -89,5 +85,4 @@ def hand_over_to_lag(
     :data:`HANDOVER_BLEND_S` into the take's continuation from ``lag`` rows back.
     (T, W), (H, W) -> (H, W)."""
     history = continue_from_lag(observed, len(predicted), rate_hz, lag)
-    start = int(round(LEAD_S * rate_hz))
-    return hand_over(predicted, history, start, int(round(HANDOVER_BLEND_S * rate_hz)))
+    return hand_over_after(predicted, history, LEAD_S, rate_hz)

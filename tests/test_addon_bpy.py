@@ -197,7 +197,6 @@ def test_a_cancelled_long_prediction_changes_nothing(scene, walking):
     obj = make_rig(scene, walking)
     before = scene_state(obj)
     plan = session.prepare(obj, scene, settings(horizon=3.0))
-    assert any("1 s" in w for w in plan.warnings)
     steps = session.predict_steps(plan)
     assert 0 < next(steps) <= 1.0  # the first pass ran; Esc now abandons the rest
     del steps

@@ -108,7 +108,7 @@ def test_a_turning_walk_keeps_walking_and_turning(skeleton):
     expmaps = motion.expmaps.copy()
     expmaps[:, 0] = Rotation.from_matrix(rotations).as_rotvec() * -1  # column form -> data's
     history = CanonicalMotion(positions[:50], expmaps[:50])
-    result = continue_motion(history, runtime.load("zero-velocity"), 25, blend_rows=0)
+    result = continue_motion(history, runtime.load("zero-velocity"), 25, blend_rows=0, rate_hz=25.0)
     got = result.motion
     assert len(got) == 26 and result.model == "zero-velocity"
     np.testing.assert_allclose(got.expmaps[0], history.expmaps[-1], atol=1e-12)  # row 0: the cut

@@ -180,3 +180,13 @@ def test_up_to_four_seconds_of_history_are_read_where_the_take_has_them(scene):
     assert len(session.prepare(obj, scene, settings(cut=76)).history) == 76  # all 3 s there are
     short = session.prepare(obj, scene, settings(cut=26, pad_history=True))
     assert len(short.history) == 50 and any("padded" in w for w in short.warnings)  # 2 s
+
+
+def test_the_slow_down_warning_comes_only_where_the_takes_cycle_does_not_take_over(scene):
+    obj = walker()  # a walk cycle: it repeats
+    handed = session.continue_armature(obj, scene, settings("dgcn", cut=120, horizon=2.0))
+    assert "own cycle" in handed.method and not any("slows down" in w for w in handed.warnings)
+    plain = session.continue_armature(
+        obj, scene, settings("dgcn", cut=120, horizon=2.0, long_method="model")
+    )
+    assert any("slows down" in w for w in plain.warnings)

@@ -103,13 +103,15 @@ def test_continuing_from_the_best_lag_is_continuing_the_history():
 
 def test_a_short_history_gives_fewer_variations_and_says_so():
     history = motion_of(walk_cycle(H36M, 1.2))  # room for matches 0.5 to 0.8 s back: two
-    out = variations(history, runtime.load("zero-velocity"), 50, 5)
+    out = variations(history, runtime.load("dgcn-h36m"), 50, 5)
     assert 1 < len(out) < 5
     assert any(f"only {len(out)} distinct continuations of 5" in w for w in out[0].warnings)
 
 
 def test_variations_that_could_not_differ_are_refused():
-    predictor = runtime.load("zero-velocity")
+    with pytest.raises(ContinuationError, match="is a baseline"):
+        variations(motion_of(walk_cycle(H36M, 4.0)), runtime.load("zero-velocity"), 50, 3)
+    predictor = runtime.load("dgcn-h36m")
     with pytest.raises(ContinuationError, match="differ only after"):
         variations(motion_of(walk_cycle(H36M, 2.0)), predictor, round(LEAD_S * RATE), 3)
     with pytest.raises(ContinuationError, match="needs 0.88 s before the cut"):

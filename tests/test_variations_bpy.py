@@ -19,7 +19,7 @@ CUT = 76  # at 25 fps: 3 s of history, 2 s of truth after it
 NAMES = ["walk.continued", "walk.continued.2", "walk.continued.3"]
 
 
-def settings(variations=3, model="constant-velocity"):
+def settings(variations=3, model="dgcn"):
     return session.ContinuationSettings(model=model, cut_frame=CUT, horizon_seconds=2.0,
                                         variations=variations)
 
@@ -111,7 +111,7 @@ def test_running_again_replaces_every_variation(addon_scene, walker):
 
 def test_the_panel_setting_reaches_the_core_and_the_operator_makes_them(addon_scene, walker):
     panel = addon_scene.motion_continuation
-    panel.model, panel.horizon, panel.variations = "constant-velocity", 2.0, 4
+    panel.model, panel.horizon, panel.variations = "dgcn", 2.0, 4
     assert panel.continuation_settings(addon_scene).variations == 4
     assert bpy.ops.motion.continue_motion() == {"FINISHED"}
     assert len(walker[session.RESULT]["variations"]) == 4

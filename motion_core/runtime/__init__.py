@@ -30,8 +30,8 @@ from motion_core.skeleton import SKELETONS, get_skeleton
 SHIPPED_WEIGHTS = Path(__file__).resolve().parents[1] / "weights"
 _BASELINE_HISTORY = {"zero-velocity": 1, "constant-velocity": 2}
 # CHA predicts recursively with its long-term feature computed once, for the
-# thesis's second (25 frames) whatever horizon it trained on; past that, the
-# long-term encoder is re-run on the latest frames.
+# thesis's 25 rows (1 s of H3.6M, 0.42 s of CMU) whatever horizon it trained on;
+# past that, the long-term encoder is re-run on the latest rows.
 CHA_CHAIN_FRAMES = 25
 
 

@@ -62,7 +62,7 @@ FORMAT_VERSION = 2
 MODEL_KINDS = ("cha", "dgcn")
 SPACES = {"cha": ("pose",), "dgcn": ("angle", "3d")}  # the first is the default
 
-MAX_FRAMES = 125  # any frame count in a configuration: 5 s at 25 Hz (the add-on reads 2 s)
+MAX_FRAMES = 125  # any row count in a configuration: 5 s of H3.6M rows, 2.1 s of CMU's
 MAX_KERNEL = 9  # CHA's temporal kernel (the thesis's is 5)
 MAX_WIDTH = 1024  # any layer width (the thesis's widest is 320)
 MAX_BLOCKS = 32  # DGCN blocks (the thesis's 12)
