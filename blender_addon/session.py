@@ -153,8 +153,11 @@ def prepare(
             "'Pad short history'"
         )
     warnings = []
-    if available < count:
+    if available < needed:
         warnings.append(f"history padded: only {clock.seconds(available - 1):.2f} s before the cut")
+    elif available < count:
+        warnings.append(f"only {clock.seconds(available - 1):.2f} s of history before the cut; "
+                        f"the models are built around {HISTORY_SECONDS:g} s")
     # The take plays at the cut while the rig is bound: a rig whose rest pose is no
     # figure is bound to its pose, which must be the take's, not a previous result's.
     current = scene.frame_current, scene.frame_subframe
@@ -166,10 +169,10 @@ def prepare(
         raise ContinuationError(str(error)) from None
     finally:
         scene.frame_set(current[0], subframe=current[1])
-    # Up to CYCLE_HISTORY_SECONDS where the take has it; inside the take, its first
-    # pose repeated where it is shorter than HISTORY_SECONDS. The take itself plays
-    # while it is read, not a previous result assigned in its place.
-    read = min(max(available, count), clock.rows_in(CYCLE_HISTORY_SECONDS))
+    # Up to CYCLE_HISTORY_SECONDS where the take has it; its first pose repeated only
+    # as far as the model needs (so the take's own cycle is matched in real rows). The
+    # take itself plays while it is read, not a previous result assigned in its place.
+    read = min(max(available, needed), clock.rows_in(CYCLE_HISTORY_SECONDS))
     instants = np.maximum(clock.history_instants(cut, read), start_frame)
     with playing(obj, source):
         history = rig.read_motion(obj, binding, instants, scene)

@@ -178,8 +178,10 @@ def test_up_to_four_seconds_of_history_are_read_where_the_take_has_them(scene):
     obj = walker()  # 5 s at 25 fps: frames 1-125
     assert len(session.prepare(obj, scene, settings(cut=120)).history) == 100  # 4 s
     assert len(session.prepare(obj, scene, settings(cut=76)).history) == 76  # all 3 s there are
-    short = session.prepare(obj, scene, settings(cut=26, pad_history=True))
-    assert len(short.history) == 50 and any("padded" in w for w in short.warnings)  # 2 s
+    short = session.prepare(obj, scene, settings(cut=26))  # 1 s: what there is
+    assert len(short.history) == 26 and any("1.00 s of history" in w for w in short.warnings)
+    padded = session.prepare(obj, scene, settings("cha", cut=26, pad_history=True))
+    assert len(padded.history) == 50 and any("padded" in w for w in padded.warnings)  # CHA's 2 s
 
 
 def test_the_slow_down_warning_comes_only_where_the_takes_cycle_does_not_take_over(scene):
