@@ -356,25 +356,23 @@ def joint_columns(joints: np.ndarray) -> np.ndarray:
     return (3 + 3 * np.asarray(joints)[:, None] + np.arange(3)).ravel()
 
 
-def without_drift(predicted: np.ndarray, observed: np.ndarray, predictor) -> np.ndarray:
-    """Take away what the predictor does with a motionless history: its answer to the
-    last observed row held still is a drift of each joint that does not depend on the
-    motion (a pull towards its training data's poses), undone joint by joint.
-    (H, W), (T, W) -> (H, W).
+def without_drift(predicted: np.ndarray, drifted: np.ndarray, last: np.ndarray) -> np.ndarray:
+    """Take away what the predictor does with a motionless history: ``drifted``, its
+    answer to the ``last`` observed row held still, is a drift of each joint that does
+    not depend on the motion (a pull towards its training data's poses), undone joint by
+    joint. (H, W), (H, W), (W,) -> (H, W).
 
     Measured on the real-take corpus (benchmarks/real_takes.py, dgcn-h36m, 14 takes,
     1 s): the mean ratio to holding the last pose went from 1.20 / 1.36 at 400 ms / 1 s
     to 0.92 / 1.00, the worst take from 5.61 (an idle) to 1.39; on the H3.6M protocol
     it costs 0-3 % (MPJPE 14.5 30.0 58.3 70.0 mm at 80-400 ms against 14.9 30.1 58.0
     69.2)."""
-    still = np.repeat(observed[-1:], len(observed), axis=0)
-    drifted = predictor.predict(still, len(predicted))
-    joints = (observed.shape[-1] - 3) // 3
+    joints = (last.shape[-1] - 3) // 3
 
     def rotations(rows: np.ndarray) -> np.ndarray:  # (..., W) -> (..., J, 3, 3)
         return expmap_to_rotmat(rows[..., 3:].reshape(rows.shape[:-1] + (joints, 3)))
 
-    drift = rotations(drifted) @ rotations(observed[-1]).swapaxes(-1, -2)
+    drift = rotations(drifted) @ rotations(last).swapaxes(-1, -2)
     out = predicted.copy()
     out[:, 6:] = rotmat_to_expmap(drift.swapaxes(-1, -2) @ rotations(predicted))[:, 1:].reshape(
         len(predicted), -1
@@ -487,14 +485,16 @@ def _model_rows(history: CanonicalMotion, predictor, horizon: int, remove_drift:
     rows = absolute_to_rows(continuous, skeleton)  # the data set's own root coding
     model_rows = rows.copy()
     model_rows[:, 6:] = for_model[:, 6:]
+    # The take and, for the drift, its last row held still: one batch, one chain of
+    # passes, so progress and Esc cover both.
+    batch = [model_rows, np.repeat(model_rows[-1:], len(model_rows), 0)][: 1 + remove_drift]
     try:
-        for predicted in predictor.passes(model_rows, horizon):
-            yield len(predicted) / horizon
+        for predicted in predictor.passes(np.stack(batch), horizon):
+            yield predicted.shape[1] / horizon
     except runtime.WeightsError as error:  # a model whose weights predict NaN
         raise ContinuationError(f"cannot use the weights file: {error}") from None
-    predicted = np.asarray(predicted, dtype=np.float64)
-    if remove_drift:
-        predicted = without_drift(predicted, model_rows, predictor)
+    take, *still = np.asarray(predicted, dtype=np.float64)
+    predicted = without_drift(take, still[0], model_rows[-1]) if still else take
     predicted[:, joint_columns(held)] = rows[-1, joint_columns(held)]  # the take's own pose
     return _ModelRows(history, continuous, rows, predicted, held, tuple(warnings), skeleton,
                       predictor)
