@@ -58,7 +58,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from motion_core.retarget import bone_order
-from motion_core.skeleton import get_skeleton
+from motion_core.skeleton import ancestors, get_skeleton
 
 # How a role (and the canonical joint that comes from it) was decided, surest first.
 AGREE = "names+structure"
@@ -268,11 +268,7 @@ class _Tree:
 
     def ancestors(self, bone: int) -> list[int]:
         """Parent, grandparent, ... of ``bone``."""
-        chain = []
-        while self.parents[bone] >= 0:
-            bone = int(self.parents[bone])
-            chain.append(bone)
-        return chain
+        return ancestors(self.parents, bone)
 
     def span(self, line: list[int]) -> tuple[int, float]:
         """How many real segments (over 2 % of the rig) a line has, and the length of
@@ -415,10 +411,7 @@ def _reattach_ends(bones: RigBones, readings, ends: set[int], notes: list[str]) 
         reading = readings[end]
         if not reading.side:
             continue
-        above = [end]
-        while parents[above[-1]] >= 0:
-            above.append(int(parents[above[-1]]))
-        if any(named_limb(b) for b in above[1:]):
+        if any(named_limb(b) for b in ancestors(parents, end)):
             continue
         wanted = _END_OF[reading.roles[0]]
         candidates = []

@@ -63,7 +63,7 @@ from motion_core.rotations import (
     rotmat_to_expmap,
     rotmat_to_quat,
 )
-from motion_core.skeleton import Skeleton
+from motion_core.skeleton import Skeleton, ancestors
 
 ZERO_OFFSET_MM = 1.0  # canonical offsets shorter than this give no direction
 ROTATION_MODES = ("QUATERNION", "AXIS_ANGLE", *BLENDER_EULER_ORDERS)
@@ -285,14 +285,6 @@ def carried_bones(binding: RigBinding, parents: np.ndarray) -> dict[int, int]:
     (game rigs' IK feet and hands, parented to the root or a control bone): bone ->
     the bone that should carry it (its nearest mapped canonical ancestor's). (B,) -> {}"""
     skeleton, bones = binding.skeleton, binding.joint_bones
-
-    def rig_ancestors(b: int) -> set[int]:
-        found = set()
-        while parents[b] >= 0:
-            b = int(parents[b])
-            found.add(b)
-        return found
-
     carried = {}
     for j in range(1, skeleton.num_joints):
         if bones[j] < 0:
@@ -300,7 +292,7 @@ def carried_bones(binding: RigBinding, parents: np.ndarray) -> dict[int, int]:
         a = int(skeleton.parents[j])
         while a > 0 and bones[a] < 0:
             a = int(skeleton.parents[a])
-        if bones[a] >= 0 and bones[a] != bones[j] and bones[a] not in rig_ancestors(bones[j]):
+        if bones[a] >= 0 and bones[a] != bones[j] and bones[a] not in ancestors(parents, bones[j]):
             carried[int(bones[j])] = int(bones[a])
     return carried
 

@@ -34,6 +34,16 @@ BODY_PARTS = ("torso", "left_arm", "right_arm", "left_leg", "right_leg")
 HALVES = {"upper": ("torso", "left_arm", "right_arm"), "lower": ("left_leg", "right_leg")}
 
 
+def ancestors(parents, index: int) -> list[int]:
+    """Parent, grandparent, ... of ``index`` in a tree given by ``parents`` (-1 for a
+    root). (N,), int -> [int]."""
+    chain = []
+    while parents[index] >= 0:
+        index = int(parents[index])
+        chain.append(index)
+    return chain
+
+
 @dataclass(frozen=True)
 class Link:
     """One H1 node: the joints whose used dimensions it reads (parent side first)."""
@@ -86,13 +96,6 @@ class Skeleton:
         joints = {0} | {int(c - 3) // 3 for c in self.used_dims if c >= 3}
         return np.array(sorted(joints))
 
-    def _ancestors(self, joint: int) -> list[int]:
-        chain = []
-        while self.parents[joint] >= 0:
-            joint = int(self.parents[joint])
-            chain.append(joint)
-        return chain
-
     # ---- 3D protocol ---------------------------------------------------------
     @cached_property
     def duplicate_of(self) -> dict[int, int]:
@@ -114,7 +117,9 @@ class Skeleton:
         """Joints whose position is fixed once the root's six values are zeroed:
         the root and joints below it through inactive rotations only."""
         active = set(self.active_joints.tolist()) - {0}
-        static = [j for j in range(self.num_joints) if not (set(self._ancestors(j)) & active)]
+        static = [
+            j for j in range(self.num_joints) if not set(ancestors(self.parents, j)) & active
+        ]
         return np.array(static)
 
     @cached_property
@@ -130,7 +135,7 @@ class Skeleton:
         head and below; a limb is a subtree hanging off that path, a leg when it
         hangs off the root; its side comes from the joint names."""
         head = self.index(self.head_joint)
-        torso = set(self._ancestors(head)) | {head}
+        torso = set(ancestors(self.parents, head)) | {head}
         stack = [head]
         while stack:  # the head's own subtree (end sites)
             for c in self.children[stack.pop()]:
@@ -154,7 +159,7 @@ class Skeleton:
         active = set(self.active_joints.tolist())
         active_parent = {}
         for j in sorted(active - {0}):
-            active_parent[j] = next(a for a in self._ancestors(j) if a in active)
+            active_parent[j] = next(a for a in ancestors(self.parents, j) if a in active)
         links: list[Link] = []
         for part in BODY_PARTS:
             joints = [j for j in sorted(active_parent) if self.part_of_joint[j] == part]
@@ -163,7 +168,7 @@ class Skeleton:
                 for j in [active_parent[k] for k in joints]
             }
             branch = next((j for j in joints if len(active_children.get(j, [])) >= 2), None)
-            below = [k for k in joints if branch in self._ancestors(k)] if branch else []
+            below = [k for k in joints if branch in ancestors(self.parents, k)] if branch else []
             for j in joints:
                 if j not in below:
                     links.append(Link((active_parent[j], j), part))
