@@ -22,7 +22,6 @@ from dataclasses import dataclass, field
 import bpy
 import numpy as np
 
-from motion_core.baselines import BASELINES
 from motion_core.continuation import (
     CYCLE_HISTORY_SECONDS,
     DEFAULT_SKELETON,
@@ -294,7 +293,7 @@ def _pace_warning(plan: Plan, continuation: Continuation) -> list[str]:
     if (
         plan.settings.horizon_seconds <= 1.0 + 1e-6
         or continuation.method != continuation.model  # the take's cycle took over
-        or continuation.model in BASELINES  # a baseline is what it is
+        or not plan.predictor.trained  # a baseline is what it is
     ):
         return []
     return ["past about 1 s the motion slows down: the take does not repeat, so its own "

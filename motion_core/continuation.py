@@ -420,7 +420,7 @@ def continue_variations_steps(
     where no variation can differ (a horizon within the model's lead, a history too
     short to match)."""
     rate_hz = rate_hz or _rate_of(history, predictor)
-    if predictor.name in BASELINES:
+    if not predictor.trained:
         raise ContinuationError(
             f"variations follow a trained model's lead with the take's own history; "
             f"{predictor.name} is a baseline: pick DGCN or CHA, or make one continuation"
@@ -508,7 +508,7 @@ def _hands_over_to_history(
     reaching past it, and a history that repeats."""
     return (
         long_method == "history-if-periodic"
-        and predictor.name not in BASELINES
+        and predictor.trained
         and horizon > HANDOVER_S * rate_hz
         and len(rows) >= min_history_rows(rate_hz)
         and is_periodic(rows, rate_hz)

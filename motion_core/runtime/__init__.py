@@ -54,6 +54,12 @@ class Predictor:
     # root turning and sinking at its last rate.
     predicts_root: bool = False
 
+    @property
+    def trained(self) -> bool:
+        """Whether it learned from a data set (it has the data's statistics); the
+        baselines did not."""
+        return self.stats is not None
+
     def _checked(self, observed: np.ndarray, horizon: int) -> np.ndarray:
         observed = np.asarray(observed)
         if observed.ndim < 2:
