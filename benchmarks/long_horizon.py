@@ -27,7 +27,10 @@ For every predictor, in the time windows of ``--windows``:
 Predictors: the models named, zero-velocity, ``history_match`` (the take's own
 history played on), and per model two hand-overs (the model's first second,
 crossfaded over 0.5 s into the history-matched continuation): always, and only
-where the observed history is periodic. Writes ``long_horizon_<dataset>.md``,
+where the observed history is periodic; and what the add-on's core call
+(``continuation.continue_motion``: drift removed, the check on the take, the
+hand-over where periodic, the seam, the root continued) makes of the window,
+with and without its check on the take. Writes ``long_horizon_<dataset>.md``,
 ``.json`` and, where matplotlib is installed, ``.png``.
 """
 
@@ -44,6 +47,7 @@ import numpy as np
 
 from motion_core import datasets, runtime
 from motion_core.baselines import zero_velocity
+from motion_core.continuation import continue_motion
 from motion_core.history_match import (
     HANDOVER_BLEND_S,
     HANDOVER_S,
@@ -57,7 +61,8 @@ from motion_core.history_match import (
 from motion_core.kinematics import forward_kinematics
 from motion_core.periodicity import dominant_period, foot_sliding, joint_speed
 from motion_core.protocol import copy_duplicate_joints
-from motion_core.root_motion import rows_to_trajectory
+from motion_core.retarget import CanonicalMotion
+from motion_core.root_motion import absolute_to_rows, rows_to_absolute, rows_to_trajectory
 from motion_core.skeleton import get_skeleton
 
 DEFAULT_MODELS = ("dgcn-h36m", "cha-h36m", "dgcn-cmu", "cha-cmu")
@@ -213,6 +218,20 @@ def observed_is_periodic(observed, rate):
     return np.array([is_periodic(window, rate) for window in observed])
 
 
+def addon_path(observed, horizon, model, skeleton, rate, **options):
+    """What the add-on's core call (``continuation.continue_motion``, its defaults
+    unless ``options`` say otherwise) makes of each window. (N, T, W) -> (N, H, W)."""
+    out = []
+    for rows in observed:
+        absolute = rows_to_absolute(rows, skeleton)
+        continued = continue_motion(
+            CanonicalMotion.from_frames(absolute), model, horizon, rate_hz=rate, **options
+        )
+        both = np.concatenate([absolute, continued.motion.frames[1:]])
+        out.append(absolute_to_rows(both, skeleton)[len(rows):])
+    return np.stack(out)
+
+
 def predict_all(observed, horizon, models, skeleton, rate):
     """Every predictor's (N, H, W) rows for one take's observed windows."""
     history = history_match(observed, horizon, rate)
@@ -227,6 +246,12 @@ def predict_all(observed, horizon, models, skeleton, rate):
         predictions[f"{name} → history"] = handed
         predictions[f"{name} → history if periodic"] = np.where(
             periodic[:, None, None], handed, predicted
+        )
+        predictions[f"{name}: the add-on's default"] = addon_path(
+            observed, horizon, model, skeleton, rate
+        )
+        predictions[f"{name}: the add-on, no check"] = addon_path(
+            observed, horizon, model, skeleton, rate, self_check=False
         )
     return predictions
 

@@ -65,13 +65,13 @@ def continue_take(
     cut_frame: int,
     horizon_seconds: float,
     skeleton: str = "AUTO",
-) -> bpy.types.Action:
+) -> session.Result:
     """The one call into the add-on: continue ``obj``'s take after ``cut_frame``; -> the
-    action it now plays (the take up to the cut, the continuation after)."""
+    result (its action plays the take up to the cut, the continuation after)."""
     settings = ContinuationSettings(
         model=model, cut_frame=cut_frame, horizon_seconds=horizon_seconds, skeleton=skeleton
     )
-    return session.continue_armature(obj, scene, settings).action
+    return session.continue_armature(obj, scene, settings)
 
 
 def mapped_bones(obj: bpy.types.Object) -> tuple[int, np.ndarray]:
@@ -144,7 +144,7 @@ def judge_cut(
     with session.playing(obj, original):
         (truth,) = world_bone_matrices([obj], np.concatenate([[cut], frames]), scene)
     at_cut, truth = truth[:1], truth[1:]
-    continue_take(obj, scene, model, cut, HORIZON_SECONDS, skeleton)
+    result = continue_take(obj, scene, model, cut, HORIZON_SECONDS, skeleton)
     root, bones = mapped_bones(obj)
     shown = ghost.ghost_of(obj)
     if shown is None:
@@ -165,6 +165,7 @@ def judge_cut(
         row[f"{name}_1s"] = float(error.mean())
     row["ghost_max_deviation"] = float(ghost_gap.max())
     row["mapped_bones"] = len(bones)
+    row["method"] = result.method
     return row
 
 

@@ -124,6 +124,7 @@ class VIEW3D_PT_motion_continuation(bpy.types.Panel):
         layout.prop(settings, "blend_seconds")
         layout.prop(settings, "long_method")
         layout.prop(settings, "remove_drift")
+        layout.prop(settings, "self_check")
         layout.prop(settings, "variations")
         layout.prop(settings, "pad_history")
         if obj is None or obj.type != "ARMATURE":

@@ -52,6 +52,11 @@ class MotionSettings(bpy.types.PropertyGroup):
         description="Take away what the model would do with a motionless take (its pull "
         "towards the poses it was trained on): takes from elsewhere stay themselves",
     )
+    self_check: bpy.props.BoolProperty(
+        name="Check on the take", default=True,
+        description="Before predicting, let the model continue a few earlier moments of "
+        "the take and trust its prediction only as far as it beat holding the pose there",
+    )
     variations: bpy.props.IntProperty(
         name="Variations", default=1, min=1, max=MAX_VARIATIONS,
         description="How many different continuations to make (each its own action; the "
@@ -82,7 +87,8 @@ class MotionSettings(bpy.types.PropertyGroup):
             horizon_seconds=self.horizon_seconds(scene), root_motion=self.root_motion,
             blend_seconds=self.blend_seconds, skeleton=self.skeleton,
             pad_history=self.pad_history, long_method=self.long_method,
-            remove_drift=self.remove_drift, variations=self.variations,
+            remove_drift=self.remove_drift, self_check=self.self_check,
+            variations=self.variations,
         )
 
 

@@ -191,6 +191,7 @@ def predict_steps(plan: Plan):
         blend_rows=int(round(plan.settings.blend_seconds * plan.clock.rate_hz)),
         root=plan.settings.root_motion, rate_hz=plan.clock.rate_hz,
         long_method=plan.settings.long_method, remove_drift=plan.settings.remove_drift,
+        self_check=plan.settings.self_check,
     )
     if plan.settings.variations == 1:
         continuation = yield from continue_motion_steps(

@@ -14,6 +14,10 @@ way, and nowhere else on the add-on's path:
   model and keep the take's own pose in the result; both are reported;
 * the predictor continues the rows (:meth:`motion_core.runtime.Predictor.passes`
   owns the chaining of passes);
+* where the model goes on alone (no cycle to hand over to), it is checked on the
+  take itself: it continues a few earlier moments of the history, whose
+  continuations are known, and its prediction is then trusted as far as that
+  check says it beats holding the pose (:func:`check_on_take`);
 * the seam is blended: the prediction is offset, per joint, towards the
   observed motion's own next row (its last angular velocity continued), and the
   offset fades out over ``blend_rows``;
@@ -84,6 +88,15 @@ LONG_METHODS = {
     "history-if-periodic": "the model first, then the take's own cycle where it repeats",
     "model": "the model alone, pass after pass",
 }
+# The check on the take (check_on_take): the model's continuation made at earlier
+# moments of the history, a quarter of a second apart, each compared with the second
+# of the take that followed. The trust is reached over RAMP_SECONDS: the model's first
+# moments, where it is surest, are kept.
+CHECK_SECONDS = 1.0
+CHECK_MOMENTS = 8
+CHECK_STRIDE_SECONDS = 0.25
+TRUST_LEVELS = np.linspace(0.0, 1.0, 5)
+RAMP_SECONDS = 1.0
 
 
 class ContinuationError(ValueError):
@@ -172,6 +185,7 @@ class ContinuationSettings:
     long_method: str = "history-if-periodic"  # one of LONG_METHODS
     remove_drift: bool = True  # see without_drift
     variations: int = 1  # continuations made of the cut (continue_variations_steps)
+    self_check: bool = True  # see check_on_take
 
     def __post_init__(self):
         cut, horizon = self.cut_frame, self.horizon_seconds
@@ -389,6 +403,7 @@ def continue_motion_steps(
     history: CanonicalMotion, predictor, horizon: int, blend_rows: int = 3,
     root: str = "continue", rate_hz: float | None = None,
     long_method: str = "history-if-periodic", remove_drift: bool = True,
+    self_check: bool = True,
 ):
     """Continue ``history`` (T rows at ``rate_hz``, absolute root, the last at the cut)
     by ``horizon`` rows; past the model's first moments as ``long_method`` says. A
@@ -398,16 +413,19 @@ def continue_motion_steps(
     rate_hz = rate_hz or _rate_of(history, predictor)
     model = yield from _model_rows(history, predictor, horizon, remove_drift)
     predicted, method = model.predicted, predictor.name
-    if _hands_over_to_history(model.rows, predictor, horizon, rate_hz, long_method):
+    hands_over = _hands_over_to_history(model.rows, predictor, horizon, rate_hz, long_method)
+    if hands_over:
         predicted = hand_over_to_history(model.rows, predicted, rate_hz)
         method += f", then the take's own cycle from {HANDOVER_S:g} s"
-    return _continuation(model, predicted, method, blend_rows, root, rate_hz)
+    trust = _trust(model, self_check and not hands_over, horizon, rate_hz, blend_rows)
+    return _continuation(model, predicted, method, blend_rows, root, rate_hz, trust)
 
 
 def continue_variations_steps(
     history: CanonicalMotion, predictor, horizon: int, count: int, blend_rows: int = 3,
     root: str = "continue", rate_hz: float | None = None,
     long_method: str = "history-if-periodic", remove_drift: bool = True,
+    self_check: bool = True,
 ):
     """``count`` different continuations of one cut (the same options as
     :func:`continue_motion_steps`): the first is exactly :func:`continue_motion_steps`'s;
@@ -438,14 +456,16 @@ def continue_variations_steps(
         )
     model = yield from _model_rows(history, predictor, horizon, remove_drift)
     periodic = _hands_over_to_history(model.rows, predictor, horizon, rate_hz, long_method)
+    trust = _trust(model, self_check and not periodic, horizon, rate_hz, blend_rows)
     first = model.predicted
     method = predictor.name
     if periodic:
         first = hand_over_to_history(model.rows, first, rate_hz)
         method += f", then the take's own cycle from {HANDOVER_S:g} s"
-    # The default's own match (the best) is not played twice.
+    # The default's own match (the best) is not played twice. The others are the
+    # take's own motion played on: choices offered, at full strength.
     lags = distinct_lags(model.rows, rate_hz, count - 1 + periodic)[periodic:]
-    out = [_continuation(model, first, method, blend_rows, root, rate_hz)]
+    out = [_continuation(model, first, method, blend_rows, root, rate_hz, trust)]
     for lag in lags:
         played = hand_over_to_lag(model.rows, model.predicted, rate_hz, lag)
         text = f"{predictor.name}, then the take from {lag / rate_hz:.2f} s back"
@@ -464,11 +484,13 @@ class _ModelRows:
     history: CanonicalMotion
     continuous: np.ndarray  # (T, W) the history's rows, expmaps continuous, absolute root
     rows: np.ndarray  # (T, W) the same, the root coded the data set's way
+    model_rows: np.ndarray  # (T, W) the rows as the model sees them (held joints at its mean)
     predicted: np.ndarray  # (H, W) the model's rows, drift removed, held joints kept
     held: np.ndarray  # joint indices held at the take's pose
     warnings: tuple[str, ...]
     skeleton: Skeleton
     predictor: object
+    remove_drift: bool
 
 
 def _rate_of(history: CanonicalMotion, predictor) -> float:
@@ -485,19 +507,102 @@ def _model_rows(history: CanonicalMotion, predictor, horizon: int, remove_drift:
     rows = absolute_to_rows(continuous, skeleton)  # the data set's own root coding
     model_rows = rows.copy()
     model_rows[:, 6:] = for_model[:, 6:]
-    # The take and, for the drift, its last row held still: one batch, one chain of
-    # passes, so progress and Esc cover both.
-    batch = [model_rows, np.repeat(model_rows[-1:], len(model_rows), 0)][: 1 + remove_drift]
+    (predicted,) = yield from _predicted_rows(
+        predictor, model_rows[None], rows[-1:], held, horizon, remove_drift
+    )
+    return _ModelRows(history, continuous, rows, model_rows, predicted, held, tuple(warnings),
+                      skeleton, predictor, remove_drift)
+
+
+def _predicted_rows(predictor, histories, last_rows, held, horizon, remove_drift):
+    """The model's continuations of a batch of histories (B, T, W) (the model's rows),
+    drift removed and held joints kept at ``last_rows`` (B, W), the take's own pose at
+    each cut. Yields the fraction done after each pass; -> (B, H, W)."""
+    # The histories and, for the drift, their last rows held still: one batch, one
+    # chain of passes, so progress and Esc cover both.
+    still = np.repeat(histories[:, -1:], histories.shape[1], 1)
+    batch = np.concatenate([histories, still]) if remove_drift else histories
     try:
-        for predicted in predictor.passes(np.stack(batch), horizon):
+        for predicted in predictor.passes(batch, horizon):
             yield predicted.shape[1] / horizon
     except runtime.WeightsError as error:  # a model whose weights predict NaN
         raise ContinuationError(f"cannot use the weights file: {error}") from None
-    take, *still = np.asarray(predicted, dtype=np.float64)
-    predicted = without_drift(take, still[0], model_rows[-1]) if still else take
-    predicted[:, joint_columns(held)] = rows[-1, joint_columns(held)]  # the take's own pose
-    return _ModelRows(history, continuous, rows, predicted, held, tuple(warnings), skeleton,
-                      predictor)
+    predicted = np.asarray(predicted, dtype=np.float64)
+    count = len(histories)
+    if remove_drift:
+        predicted = np.stack([without_drift(predicted[i], predicted[count + i], histories[i, -1])
+                              for i in range(count)])
+    columns = joint_columns(held)
+    predicted[:, :, columns] = last_rows[:, None, columns]  # the take's own pose
+    return predicted
+
+
+def trust_ramp(trust: float, rows: int, rate_hz: float) -> np.ndarray:
+    """Per predicted row, how far it is taken from the pose (:func:`toward_pose`): all
+    of the model at the seam, ``trust`` from :data:`RAMP_SECONDS` on. -> (rows,)"""
+    ramp = np.minimum(1.0, np.arange(1, rows + 1) / (RAMP_SECONDS * rate_hz))
+    return 1.0 - (1.0 - trust) * ramp
+
+
+def toward_pose(predicted: np.ndarray, pose: np.ndarray, trust) -> np.ndarray:
+    """Each joint's predicted rotation taken ``trust`` of the way from ``pose`` along the
+    shortest arc (1: the prediction, 0: the pose held); the root's columns unchanged.
+    (..., H, W), (..., W) -> (..., H, W)."""
+    joints = (pose.shape[-1] - 3) // 3
+    held = expmap_to_rotmat(pose[..., 6:].reshape(pose.shape[:-1] + (1, joints - 1, 3)))
+    moved = expmap_to_rotmat(predicted[..., 6:].reshape(predicted.shape[:-1] + (joints - 1, 3)))
+    step = rotmat_to_expmap(held.swapaxes(-1, -2) @ moved) * np.asarray(trust)[..., None, None]
+    out = predicted.copy()
+    kept = rotmat_to_expmap(held @ expmap_to_rotmat(step))
+    out[..., 6:] = kept.reshape(predicted.shape[:-1] + (-1,))
+    return out
+
+
+def check_on_take(model: _ModelRows, horizon: int, rate_hz: float, blend_rows: int) -> float:
+    """How far to trust the model on this take, judged on the take itself: the model
+    continues up to :data:`CHECK_MOMENTS` earlier moments of the history, a
+    :data:`CHECK_STRIDE_SECONDS` apart, each followed by :data:`CHECK_SECONDS` of known
+    motion (or the horizon where shorter), seam blended as the continuation's is; of
+    :data:`TRUST_LEVELS`, the one whose continuations, each taken that far from the
+    pose at its moment (:func:`trust_ramp`), come closest to what the take did is
+    kept. 1 where the history is too short to check.
+
+    Measured (benchmarks/real_takes.py, benchmarks/long_horizon.py): on the real-take
+    corpus the takes the model continues on its own come closer to holding or better
+    (a wave 1.12 -> 1.06 of holding's error at 1 s, a CMU walk 1.00 -> 0.98); on
+    H3.6M's test takes, the model's own data, it costs 0.1-0.6 mm to 1 s. Takes that
+    hand over to their own cycle are not checked: damping a cycle was better by
+    MPJPE there but kept a third less of the motion alive at 2-4 s."""
+    rows, predictor = model.rows, model.predictor
+    length = min(horizon, int(round(CHECK_SECONDS * rate_hz)))
+    stride = max(1, int(round(CHECK_STRIDE_SECONDS * rate_hz)))
+    ends = [end for end in len(rows) - 1 - length - stride * np.arange(CHECK_MOMENTS)
+            if end >= predictor.min_history - 1]
+    if not ends:
+        return 1.0
+    first = predictor.min_history
+    windows = np.stack([model.model_rows[end - first + 1 : end + 1] for end in ends])
+    predicted = run_steps(
+        _predicted_rows(predictor, windows, rows[ends], model.held, length, model.remove_drift)
+    )
+    blended = np.stack([blend_seam(rows[: end + 1], ahead, blend_rows)
+                        for end, ahead in zip(ends, predicted, strict=True)])
+    candidates = np.stack([toward_pose(blended, rows[ends], trust_ramp(t, length, rate_hz))
+                           for t in TRUST_LEVELS])
+    truth = np.stack([rows[end + 1 : end + 1 + length] for end in ends])
+    positions, truth = (forward_kinematics(r, model.skeleton, zero_root=True)
+                        for r in (candidates, truth))
+    error = np.linalg.norm(positions - truth, axis=-1).mean(axis=(1, 2, 3))  # per level
+    return float(TRUST_LEVELS[np.argmin(error)])
+
+
+def _trust(model: _ModelRows, check: bool, horizon: int, rate_hz: float,
+           blend_rows: int) -> float:
+    """:func:`check_on_take` where asked for and the predictor learned (a baseline
+    stays itself); else 1."""
+    if not (check and model.predictor.trained):
+        return 1.0
+    return check_on_take(model, horizon, rate_hz, blend_rows)
 
 
 def _hands_over_to_history(
@@ -517,14 +622,19 @@ def _hands_over_to_history(
 
 def _continuation(
     model: _ModelRows, predicted: np.ndarray, method: str, blend_rows: int, root: str,
-    rate_hz: float,
+    rate_hz: float, trust: float = 1.0,
 ) -> Continuation:
-    """Predicted rows (H, W) -> the Continuation: the seam blended, the root continued."""
+    """Predicted rows (H, W) -> the Continuation: the seam blended, taken ``trust`` of the
+    way from the pose at the cut, the root continued."""
     if root not in ROOT_MODES:
         raise ValueError(f"root motion must be one of {ROOT_MODES}, not {root!r}")
     history, rows, skeleton = model.history, model.rows, model.skeleton
     horizon = len(predicted)
     predicted = blend_seam(rows, predicted, blend_rows)
+    if trust < 1.0:
+        predicted = toward_pose(predicted, rows[-1], trust_ramp(trust, horizon, rate_hz))
+        method += (f", {trust:.0%} of the way from the pose after {RAMP_SECONDS:g} s "
+                   "(a check on the take)")
     observed_root = _global_root(history)
     predicted_root = None
     if model.predictor.predicts_root:  # the predicted rows continue the observed ones

@@ -1,16 +1,19 @@
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
+from scipy.spatial.transform import Rotation, Slerp
 
 from motion_core import runtime
 from motion_core.continuation import (
     HOLD_Z,
+    RAMP_SECONDS,
     TURN_FADE_SECONDS,
     ContinuationError,
     ContinuationSettings,
     blend_seam,
     continue_motion,
     continue_root,
+    toward_pose,
+    trust_ramp,
 )
 from motion_core.history_match import HANDOVER_S
 from motion_core.kinematics import forward_kinematics
@@ -222,8 +225,9 @@ def test_a_repeating_take_goes_on_with_its_own_cycle():
 
     observed = speed(history)
     handed = continue_motion(history, predictor, 100)
-    plain = continue_motion(history, predictor, 100, long_method="model")
+    plain = continue_motion(history, predictor, 100, long_method="model", self_check=False)
     assert "own cycle" in handed.method and plain.method == "dgcn-h36m"
+    assert "check" not in handed.method  # a take that hands over to its cycle is not damped
     late = slice(50, None)  # 2-4 s
     assert speed(CanonicalMotion(handed.motion.root_positions[late],
                                  handed.motion.expmaps[late])) > 0.7 * observed
@@ -244,7 +248,7 @@ def test_a_motionless_take_stays_still_once_the_models_drift_is_removed():
                                     expmap_to_rotmat(still.expmaps[-1:, 1:])).max())
 
     assert moved(continue_motion(still, predictor, 25)) < 1e-6
-    assert moved(continue_motion(still, predictor, 25, remove_drift=False)) > 0.05
+    assert moved(continue_motion(still, predictor, 25, remove_drift=False, self_check=False)) > 0.05
 
 
 def test_a_baseline_stays_itself_past_the_models_lead():
@@ -255,3 +259,48 @@ def test_a_baseline_stays_itself_past_the_models_lead():
     np.testing.assert_allclose(
         held.motion.expmaps[:, 1:], history.expmaps[-1:, 1:].repeat(51, 0), atol=1e-12
     )
+
+
+def test_toward_pose_follows_the_shortest_arc_like_scipys_slerp():
+    rng = np.random.default_rng(3)
+    joints = H36M.num_joints
+    pose = np.concatenate([[10.0, 20.0, 30.0], rng.normal(0, 0.8, 3 * joints)])
+    predicted = np.concatenate([[1.0, 2.0, 3.0], rng.normal(0, 0.8, 3 * joints)])[None]
+    for trust in (0.0, 0.3, 1.0):
+        got = toward_pose(predicted, pose, trust)[0]
+        np.testing.assert_array_equal(got[:6], predicted[0, :6])  # the root is left alone
+        for j in range(1, joints):
+            ends = Rotation.from_rotvec([pose[3 + 3 * j : 6 + 3 * j],
+                                         predicted[0, 3 + 3 * j : 6 + 3 * j]])
+            expected = Slerp([0.0, 1.0], ends)([trust])[0]
+            angle = (Rotation.from_rotvec(got[3 + 3 * j : 6 + 3 * j]) * expected.inv()).magnitude()
+            assert angle < 1e-7
+
+
+def test_the_trust_is_reached_over_the_ramp_after_the_seam():
+    weights = trust_ramp(0.25, 50, 25.0)
+    ramp_rows = int(RAMP_SECONDS * 25)
+    assert weights[0] > 0.95 and np.all(np.diff(weights[:ramp_rows]) < 0)
+    np.testing.assert_allclose(weights[ramp_rows - 1 :], 0.25)
+
+
+def test_a_model_that_loses_to_holding_on_the_take_is_damped_towards_the_pose():
+    # A motionless take and the model's drift kept: on every earlier moment of the take
+    # holding the pose is exact and the model drifts, so the check trusts it not at all.
+    motion = walk_motion(H36M)
+    still = CanonicalMotion(np.repeat(motion.root_positions[30:31], 75, 0),
+                            np.repeat(motion.expmaps[30:31], 75, 0))
+    predictor = runtime.load("dgcn-h36m")
+
+    def moved(result, rows) -> float:  # largest joint rotation away from the held pose
+        return float(geodesic_angle(expmap_to_rotmat(result.motion.expmaps[rows, 1:]),
+                                    expmap_to_rotmat(still.expmaps[-1:, 1:])).max())
+
+    checked = continue_motion(still, predictor, 50, remove_drift=False)
+    unchecked = continue_motion(still, predictor, 50, remove_drift=False, self_check=False)
+    after_ramp = slice(int(RAMP_SECONDS * 25) + 1, None)
+    assert "0% of the way from the pose" in checked.method
+    assert moved(checked, after_ramp) < 1e-6 < 0.05 < moved(unchecked, after_ramp)
+    assert "check" not in unchecked.method
+    baseline = continue_motion(still, runtime.load("constant-velocity"), 50)
+    assert baseline.method == "constant-velocity"  # a baseline stays itself
