@@ -15,12 +15,13 @@ the instants of the rows after the cut, up to the take's last key.
 
 Predictors, each the add-on's own continuation (``session.predict_steps``, the
 root continued as the add-on does): zero-velocity (its baseline: the last pose
-held), the model alone (``long_method="model"``) with its drift removed, as the
-add-on does, and kept, and the add-on's default (``history-if-periodic``, drift
-removed). Each is asked for 4 s at every cut, and for 10 s at the cuts with more
-than 4 s of the take after them. long_horizon.py's functions score both horizons
-in canonical forward kinematics, root zeroed, on the joints the rig maps (the
-add-on keys no others). Writes ``long_horizon_corpus.md`` and ``.json``.
+held), the model alone (``long_method="model"``, no check on the take) with its
+drift removed, as the add-on does, and kept, and ``history-if-periodic`` (drift
+removed) without and with the check on the take (the add-on's default). Each is
+asked for 4 s at every cut, and for 10 s at the cuts with more than 4 s of the
+take after them. long_horizon.py's functions score both horizons in canonical
+forward kinematics, root zeroed, on the joints the rig maps (the add-on keys no
+others). Writes ``long_horizon_corpus.md`` and ``.json``.
 """
 
 from __future__ import annotations
@@ -86,11 +87,17 @@ def predictor_settings(model: str, skeleton: str) -> dict[str, ContinuationSetti
         "zero-velocity": ContinuationSettings(
             model="zero-velocity", skeleton=skeleton, long_method="model"
         ),
-        "{model}": ContinuationSettings(model=model, skeleton=skeleton, long_method="model"),
-        "{model} (drift kept)": ContinuationSettings(
-            model=model, skeleton=skeleton, long_method="model", remove_drift=False
+        "{model}": ContinuationSettings(
+            model=model, skeleton=skeleton, long_method="model", self_check=False
         ),
-        "{model} → history if periodic (the add-on's default)": ContinuationSettings(
+        "{model} (drift kept)": ContinuationSettings(
+            model=model, skeleton=skeleton, long_method="model", remove_drift=False,
+            self_check=False,
+        ),
+        "{model} → history if periodic, no check": ContinuationSettings(
+            model=model, skeleton=skeleton, self_check=False
+        ),
+        "{model} → history if periodic, checked (the add-on's default)": ContinuationSettings(
             model=model, skeleton=skeleton
         ),
     }

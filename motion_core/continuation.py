@@ -67,6 +67,12 @@ ROOT_HISTORY_SECONDS = 2.0
 # travel at 1.0-2.0 m/s, a kick shifts at 0.1-0.3 m/s while turning at up to 4 rad/s.)
 TURN_SPEEDS_MM_S = (300.0, 800.0)
 TURN_FADE_SECONDS = 0.5
+# A foot joint within this of the lowest it went in the history is on the ground:
+# planted feet carry the body, so the root travels as they push it, and a body that
+# stops moving its legs stops travelling instead of skating on. A take that never had
+# every foot off the ground (a walk, a dance) keeps its lowest foot planted throughout.
+CONTACT_MM = 50.0
+FEET = ("LeftFoot", "RightFoot", "LeftToeBase", "RightToeBase")
 MAX_HORIZON_SECONDS = 60.0
 MAX_BLEND_SECONDS = 1.0
 MAX_VARIATIONS = 8
@@ -296,6 +302,33 @@ def continue_root(
     )
     tilt = yaw_matrix(-heading(pred_rotations)) @ pred_rotations
     return positions, yaw_matrix(yaw_path) @ tilt
+
+
+def travel_on_planted_feet(
+    ground: np.ndarray, feet: np.ndarray, rotations: np.ndarray, heights: np.ndarray,
+    floors: np.ndarray, grounded: bool,
+) -> np.ndarray:
+    """The root's ground path with every step taken where a foot is planted from the
+    feet instead: the lowest planted foot joint (within :data:`CONTACT_MM` of its
+    floor at both ends of the step, or where ``grounded`` the lowest in any case)
+    stays where it is and the root moves by what it pushed; steps with no foot down
+    (a flight) keep ``ground``'s. ``ground`` (1 + H, 2) x/z from
+    the cut on, ``feet`` (1 + H, F, 3) the foot joints relative to the root in its own
+    frame, ``rotations`` (1 + H, 3, 3) and ``heights`` (1 + H,) the root's, ``floors``
+    (F,) each foot joint's lowest height. -> (1 + H, 2)."""
+    offsets = np.einsum("tij,tfj->tfi", rotations, feet)  # the feet about the root, world axes
+    above = heights[:, None] + offsets[..., 1] - floors  # (1 + H, F)
+    planted = (above[1:] <= CONTACT_MM) & (above[:-1] <= CONTACT_MM)  # (H, F)
+    if grounded:
+        planted = np.ones_like(planted)
+    lowest = np.argmin(np.where(planted, above[1:], np.inf), axis=-1)  # (H,)
+    pushed = -np.diff(offsets[..., [0, 2]], axis=0)  # (H, F, 2) the root's move if f stays
+    steps = np.where(
+        planted.any(-1, keepdims=True),
+        np.take_along_axis(pushed, lowest[:, None, None], axis=1)[:, 0],
+        np.diff(ground, axis=0),
+    )
+    return ground[0] + np.concatenate([np.zeros((1, 2)), np.cumsum(steps, axis=0)])
 
 
 # ---- the joints ----------------------------------------------------------------
@@ -625,7 +658,8 @@ def _continuation(
     rate_hz: float, trust: float = 1.0,
 ) -> Continuation:
     """Predicted rows (H, W) -> the Continuation: the seam blended, taken ``trust`` of the
-    way from the pose at the cut, the root continued."""
+    way from the pose at the cut, the root continued (travelling on the planted feet,
+    :func:`travel_on_planted_feet`)."""
     if root not in ROOT_MODES:
         raise ValueError(f"root motion must be one of {ROOT_MODES}, not {root!r}")
     history, rows, skeleton = model.history, model.rows, model.skeleton
@@ -644,6 +678,8 @@ def _continuation(
         )
         predicted_root = (positions[1:], rotations[1:])
     positions, rotations = continue_root(observed_root, predicted_root, root, rate_hz, horizon)
+    if root == "continue":
+        positions[:, [0, 2]] = _planted_ground(model, predicted, positions, rotations, rate_hz)
     expmaps = predicted[:, 3:].reshape(len(predicted), -1, 3)
     expmaps[:, 0] = rotmat_to_expmap(rotations.swapaxes(-1, -2))
     motion = CanonicalMotion(
@@ -653,6 +689,32 @@ def _continuation(
     held_names = tuple(skeleton.joint_names[j] for j in model.held)
     return Continuation(motion, model.predictor.name, skeleton, held_names, model.warnings,
                         method)
+
+
+def _planted_ground(model: _ModelRows, predicted: np.ndarray, positions: np.ndarray,
+                    rotations: np.ndarray, rate_hz: float) -> np.ndarray:
+    """:func:`travel_on_planted_feet` for a continuation: each foot joint's floor is the
+    lowest it went over the last :data:`ROOT_HISTORY_SECONDS`, and the take is grounded
+    where some foot was within :data:`CONTACT_MM` of its floor all that time. (H, W)
+    rows, the continued root (H, 3), (H, 3, 3) -> its ground path (H, 2)."""
+    skeleton, observed = model.skeleton, model.history
+    feet = [skeleton.index(name) for name in FEET]
+    recent = model.continuous[-max(2, int(round(ROOT_HISTORY_SECONDS * rate_hz))):]
+    heights_seen = forward_kinematics(recent, skeleton)[:, feet, 1]  # (T, F)
+    floors = heights_seen.min(0)
+    grounded = bool(((heights_seen - floors).min(-1) <= CONTACT_MM).all())
+    cut_rotation = _global_root(observed)[1][-1:]
+    rows = np.concatenate([model.rows[-1:], predicted])
+    local_feet = forward_kinematics(rows, skeleton, zero_root=True)[:, feet]
+    path = travel_on_planted_feet(
+        np.concatenate([observed.root_positions[-1:, [0, 2]], positions[:, [0, 2]]]),
+        local_feet,
+        np.concatenate([cut_rotation, rotations]),
+        np.concatenate([observed.root_positions[-1:, 1], positions[:, 1]]),
+        floors,
+        grounded,
+    )
+    return path[1:]
 
 
 def continue_motion(history: CanonicalMotion, predictor, horizon: int, **options) -> Continuation:

@@ -2,8 +2,10 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation, Slerp
 
-from motion_core import runtime
+from motion_core import datasets, runtime
 from motion_core.continuation import (
+    CONTACT_MM,
+    FEET,
     HOLD_Z,
     RAMP_SECONDS,
     TURN_FADE_SECONDS,
@@ -104,13 +106,22 @@ def test_blend_removes_the_pop_and_fades_out():
     np.testing.assert_allclose(blended[4:], popped[4:])
 
 
-@pytest.mark.parametrize("skeleton", [H36M, CMU])
-def test_a_turning_walk_keeps_walking_and_turning(skeleton):
+def turning_walk(skeleton, lifted_mm=0.0, still_legs=False):
+    """A walk whose root travels a left turn, lifted by ``lifted_mm`` at the cut; with
+    ``still_legs`` the first pose held throughout (a body carried along)."""
     motion = walk_motion(skeleton)
     positions, rotations = turning_path(100, speed=48.0)
-    expmaps = motion.expmaps.copy()
+    positions[45:, 1] += lifted_mm
+    expmaps = np.repeat(motion.expmaps[:1], 100, 0) if still_legs else motion.expmaps.copy()
     expmaps[:, 0] = Rotation.from_matrix(rotations).as_rotvec() * -1  # column form -> data's
-    history = CanonicalMotion(positions[:50], expmaps[:50])
+    return CanonicalMotion(positions[:50], expmaps[:50])
+
+
+@pytest.mark.parametrize("skeleton", [H36M, CMU])
+def test_a_turning_walk_in_flight_keeps_its_speed_and_turn(skeleton):
+    # No foot near the floor at the cut (the body is lifted clear): the root keeps the
+    # ground speed and the turn it had.
+    history = turning_walk(skeleton, lifted_mm=2 * CONTACT_MM + 300.0)
     result = continue_motion(history, runtime.load("zero-velocity"), 25, blend_rows=0, rate_hz=25.0)
     got = result.motion
     assert len(got) == 26 and result.model == "zero-velocity"
@@ -121,6 +132,26 @@ def test_a_turning_walk_keeps_walking_and_turning(skeleton):
     np.testing.assert_allclose(
         np.unwrap(heading(root)), 0.02 * 49 + faded_turn(0.02, np.arange(26)), atol=1e-9
     )
+
+
+@pytest.mark.parametrize("skeleton", [H36M, CMU])
+def test_legs_held_still_keep_their_planted_foot_where_it_is(skeleton):
+    # A body on the ground, continued by zero-velocity: it turns on as it did, but legs
+    # that do not move do not travel - the planted foot stays put instead of skating on
+    # at the speed the root had.
+    history = turning_walk(skeleton, still_legs=True)
+    got = continue_motion(history, runtime.load("zero-velocity"), 25, blend_rows=0,
+                          rate_hz=25.0).motion
+    root = expmap_to_rotmat(got.expmaps[:, 0]).swapaxes(-1, -2)
+    np.testing.assert_allclose(
+        np.unwrap(heading(root)), 0.02 * 49 + faded_turn(0.02, np.arange(26)), atol=1e-9
+    )
+    feet = [skeleton.index(name) for name in FEET]
+    world = forward_kinematics(got.frames, skeleton)[:, feet]  # absolute root
+    drift = np.linalg.norm(world[:, :, [0, 2]] - world[:1, :, [0, 2]], axis=-1).max(0)  # (F,)
+    assert drift.min() < 1e-6  # one foot joint carries the body and stays where it was
+    travelled = np.linalg.norm(got.root_positions[-1, [0, 2]] - got.root_positions[0, [0, 2]])
+    assert travelled < 0.2 * 48.0 * 25  # pivoting on the foot, not walking on
 
 
 def test_expmaps_made_continuous_through_pi_agree_with_scipy():
@@ -304,3 +335,25 @@ def test_a_model_that_loses_to_holding_on_the_take_is_damped_towards_the_pose():
     assert "check" not in unchecked.method
     baseline = continue_motion(still, runtime.load("constant-velocity"), 50)
     assert baseline.method == "constant-velocity"  # a baseline stays itself
+
+
+def test_a_real_walk_continued_travels_at_the_pace_its_feet_set(data_root):
+    # H3.6M S5 walking: where the add-on hands over to the take's own cycle, the root
+    # moves as the planted feet push it; over 1-4 s it keeps the truth's ground speed
+    # within a fifth.
+    rows = datasets.load_take(datasets.h36m_take(5, "walking", 1), data_root)
+    predictor = runtime.load("dgcn-h36m")
+
+    def ground_speed(positions):  # mm a row
+        return float(np.linalg.norm(np.diff(positions[:, [0, 2]], axis=0), axis=-1).mean())
+
+    ratios = []
+    for cut in range(100, len(rows) - 100, 75):
+        absolute = rows_to_absolute(rows[cut - 100 : cut + 101], H36M)
+        history = CanonicalMotion.from_frames(absolute[:100])
+        result = continue_motion(history, predictor, 100)
+        if "own cycle" not in result.method:  # where the walk turns it does not repeat
+            continue
+        got = result.motion
+        ratios.append(ground_speed(got.root_positions[25:]) / ground_speed(absolute[124:, :3]))
+    assert len(ratios) >= 4 and 0.8 < np.mean(ratios) < 1.2
