@@ -16,7 +16,8 @@ the original action; the mean distance between them, divided by the rig's
 height (its rest pose's extent along world Z), is the error. Holding the pose
 at the cut (read from the original action, not through the add-on) and the
 add-on's constant-velocity model are judged the same way. The ghost is checked
-too: its evaluated bone matrices against the original action's after the cut.
+too: its evaluated bone matrices against the original action's after the cut
+(translations over the rig's height, rotations over each bone's scale).
 
 Per take, the errors are averaged over the frames up to 400 ms and up to 1 s
 and over the cuts; the table gives them in % of the rig's height with the
@@ -152,8 +153,11 @@ def judge_cut(
     predicted, ghost_pose = world_bone_matrices([obj, shown], frames, scene)
     continue_take(obj, scene, BASELINE, cut, HORIZON_SECONDS, skeleton)
     (baseline,) = world_bone_matrices([obj], frames, scene)
+    # Translations over the rig's height, the rotation part over each bone's scale (a
+    # rig scaled by 100 has entries of 100, whose float32 steps are 1e-5).
     ghost_gap = np.abs(ghost_pose - truth)
     ghost_gap[..., :3, 3] /= height
+    ghost_gap[..., :3, :3] /= np.linalg.norm(truth[..., :3, :3], axis=-2, keepdims=True)
     errors = {
         "model": pose_error(predicted, truth, root, bones, height),
         "hold": pose_error(at_cut, truth, root, bones, height),
