@@ -28,7 +28,10 @@ way, and nowhere else on the add-on's path:
   the model predicts the root (CHA), kept within the heights the history visited
   plus a margin, so a long prediction cannot sink the hips into the floor; where
   it does not (DGCN, the baselines) they stay as they were at the cut: repeating
-  H3.6M's last per-frame root delta would keep the body tipping over.
+  H3.6M's last per-frame root delta would keep the body tipping over. With
+  ``"continue"`` the ground path then follows the feet: wherever a foot is planted
+  the root moves by what that foot pushed (:func:`travel_on_planted_feet`), so a
+  prediction whose legs stop does not skate on at the observed speed.
 
 Axes are the canonical frame's (Y up, facing +Z).
 """

@@ -2,7 +2,8 @@
 
     python -m motion_core.model_card WEIGHTS [--curve RUN/curve.csv] [--out CARD.md]
         [--ablation OTHER.npz [--ablation-curve OTHER_RUN/curve.csv]]
-        [--long-horizon benchmarks/results/long_horizon/long_horizon_DATASET.json]
+        [--long-horizon benchmarks/results/long_horizon/long_horizon_DATASET.json
+         [--only-long-horizon]]
 
 The card evaluates the weights on the standard protocol (8 windows, every
 evaluable action: Euler angles, and MPJPE for H3.6M) beside zero-velocity and
@@ -13,9 +14,10 @@ learning curve, and the licence. ``--ablation`` adds a table setting the
 model beside another run of the same data and metric (the residual GCN against
 the dense one): parameters, steps, wall time, best validation, protocol averages.
 ``--long-horizon`` adds the model's long continuations from a
-``benchmarks/long_horizon.py`` run (the plain model, the add-on's default hand-over
-to the take's history where it repeats, and zero-velocity) with issue 14's
-criteria for 2-4 s.
+``benchmarks/long_horizon.py`` run (the plain model, the add-on's own core call,
+and zero-velocity) with issue 14's criteria for 2-4 s; with ``--only-long-horizon``
+that section alone is rewritten in an existing card (the rest was measured when
+the model was made, from a run whose curve may be gone).
 """
 
 from __future__ import annotations
@@ -146,7 +148,7 @@ def ablation_section(
     return lines + [""]
 
 
-DEFAULT_CONTINUATION = "{} → history if periodic"  # how long_horizon.py names the default
+DEFAULT_CONTINUATION = "{}: the add-on's default"  # how long_horizon.py names the add-on's path
 LONG_HORIZON_DATA = {"h36m": "H3.6M S5, every action with a file", "cmu": "CMU's test trials"}
 CRITERIA_WINDOW = [2.0, 4.0]  # issue 14 judges long continuations 2-4 s after the cut
 MAX_ERROR_OVER_ZERO = 0.85  # MPJPE at most this fraction of zero-velocity's
@@ -202,7 +204,7 @@ def long_horizon_section(weights, results: dict, source: Path) -> list[str]:
     models = ",".join(n for n in predictors if f"{n} → history" in predictors)
     rows = {
         "this model": predictors[name],
-        f"{DEFAULT_CONTINUATION.format('this model')} (the add-on's default)": predictors[default],
+        "the add-on's default": predictors[default],
         "zero-velocity": zero,
     }
     header = (
@@ -211,13 +213,15 @@ def long_horizon_section(weights, results: dict, source: Path) -> list[str]:
         + [f"speed / observed 0-{horizon_s:g} s", "foot sliding 0-4 s (mm/s; truth's)"]
     )
     lines = [
-        "## Long continuations",
+        LONG_HORIZON_HEADING,
         "",
         f"From `benchmarks/long_horizon.py --dataset {dataset} --models {models} --windows "
         f"{','.join(f'{a:g}-{b:g}' for a, b in windows)}` ({source.as_posix()}): "
         f"{results['settings']}; {zero['windows']} windows of {LONG_HORIZON_DATA[dataset]}. "
-        f"The default is the model's first {HANDOVER_S:g} s crossfaded over {HANDOVER_BLEND_S:g} s "
-        "into the take's own cycle where the observed history repeats, else the model alone.",
+        "The add-on's default is its own core call (`continuation.continue_motion`): drift "
+        f"removed, the model's first {HANDOVER_S:g} s crossfaded over {HANDOVER_BLEND_S:g} s "
+        "into the take's own cycle where the observed history repeats, else the model alone "
+        "checked on the take; the root travelling on the planted feet.",
         "",
         "| | " + " | ".join(header) + " |",
         "|---|" + "---|" * len(header),
@@ -242,6 +246,23 @@ def long_horizon_section(weights, results: dict, source: Path) -> list[str]:
         f"{_criteria_met(predictors[default], zero, window)}.",
         "",
     ]
+
+
+LONG_HORIZON_HEADING = "## Long continuations"
+
+
+def with_long_horizon_section(card_text: str, section: list[str]) -> str:
+    """``card_text`` with its long-continuation section (to the next ``## `` heading or
+    the end) replaced by ``section``, or ``section`` added at the end."""
+    lines = card_text.rstrip("\n").split("\n")
+    if LONG_HORIZON_HEADING in lines:
+        start = lines.index(LONG_HORIZON_HEADING)
+        later = [i for i in range(start + 1, len(lines)) if lines[i].startswith("## ")]
+        end = later[0] if later else len(lines)
+    else:
+        start = end = len(lines)
+        section = ["", *section]
+    return "\n".join(lines[:start] + section + lines[end:]).rstrip("\n") + "\n"
 
 
 def metric_section(weights, model: dict, data_root: Path) -> list[str]:
@@ -364,13 +385,27 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--long-horizon", type=Path, help="benchmarks/long_horizon.py's JSON for this data set"
     )
+    parser.add_argument(
+        "--only-long-horizon", action="store_true",
+        help="rewrite only the long-continuation section of the existing card",
+    )
     parser.add_argument("--data")
     args = parser.parse_args(argv)
+    out = args.out or args.weights.with_suffix(".md")
+    if args.only_long_horizon:
+        if args.long_horizon is None or not out.is_file():
+            parser.error("--only-long-horizon needs --long-horizon and an existing card")
+        section = long_horizon_section(
+            load_weights(args.weights), json.loads(args.long_horizon.read_text()),
+            args.long_horizon,
+        )
+        out.write_text(with_long_horizon_section(out.read_text(), section))
+        print(f"rewrote the long continuations of {out}")
+        return 0
     text = card(
         args.weights, args.curve, datasets.resolve_data_root(args.data),
         args.ablation, args.ablation_curve, args.long_horizon,
     )
-    out = args.out or args.weights.with_suffix(".md")
     out.write_text(text)
     print(f"wrote {out}")
     return 0

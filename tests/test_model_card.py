@@ -35,7 +35,7 @@ def test_long_horizon_section_shows_the_benchmarks_numbers(name):
     lines = model_card.long_horizon_section(weights, results, Path("results.json"))
     rows = {
         "this model": name,
-        "this model → history if periodic (the add-on's default)": f"{name} → history if periodic",
+        "the add-on's default": f"{name}: the add-on's default",
         "zero-velocity": "zero-velocity",
     }
     for label, predictor in rows.items():
@@ -80,7 +80,7 @@ def test_long_horizon_results_of_another_data_set_or_model_are_refused():
     with pytest.raises(ValueError, match="long_horizon_h36m.json"):
         model_card.long_horizon_section(shipped("dgcn-h36m"), benchmark_results("cmu"), Path("x"))
     results = benchmark_results("h36m")
-    del results["predictors"]["cha-h36m → history if periodic"]
+    del results["predictors"]["cha-h36m: the add-on's default"]
     with pytest.raises(ValueError, match="--models cha-h36m"):
         model_card.long_horizon_section(shipped("cha-h36m"), results, Path("x"))
     results = benchmark_results("h36m")
@@ -101,3 +101,24 @@ def test_the_command_line_ends_the_card_with_the_section(tmp_path, data_root):
     )
     assert text.index("## Results on the standard protocol") < text.index("## Long continuations")
     assert text.endswith("\n".join(section) + "\n")
+
+
+def test_only_the_long_horizon_section_is_rewritten_in_an_existing_card(tmp_path):
+    shipped_card = (ROOT / "motion_core" / "weights" / "dgcn-h36m.md").read_text()
+    before, after = "# a card\n\n## Results\n\nmeasured once\n", "## Licence notes\n\nkept\n"
+    out = tmp_path / "card.md"
+    out.write_text(before + "\n## Long continuations\n\nan old table\n\n" + after)
+    results = RESULTS / "long_horizon_h36m.json"
+    weights = ROOT / "motion_core" / "weights" / "dgcn-h36m.npz"
+    model_card.main([str(weights), "--out", str(out), "--long-horizon", str(results),
+                     "--only-long-horizon"])
+    section = model_card.long_horizon_section(
+        shipped("dgcn-h36m"), json.loads(results.read_text()), results
+    )
+    assert out.read_text() == before + "\n" + "\n".join(section) + "\n" + after
+    assert "## Long continuations" in shipped_card  # the shipped cards have the section
+    bare = tmp_path / "bare.md"
+    bare.write_text(before)
+    model_card.main([str(weights), "--out", str(bare), "--long-horizon", str(results),
+                     "--only-long-horizon"])
+    assert bare.read_text() == before + "\n" + "\n".join(section).rstrip("\n") + "\n"
