@@ -16,8 +16,9 @@ the instants of the rows after the cut, up to the take's last key.
 Predictors, each the add-on's own continuation (``session.predict_steps``, the
 root continued as the add-on does): zero-velocity (its baseline: the last pose
 held), the model alone (``long_method="model"``, no check on the take) with its
-drift removed, as the add-on does, and kept, and ``history-if-periodic`` (drift
-removed) without and with the check on the take (the add-on's default). Each is
+drift removed, as the add-on does, and kept, ``history-if-periodic`` (the model
+alone, checked on the take, where the take does not repeat), and the add-on's
+default (``history``). Each is
 asked for 4 s at every cut, and for 10 s at the cuts with more than 4 s of the
 take after them. long_horizon.py's functions score both horizons in canonical
 forward kinematics, root zeroed, on the joints the rig maps (the add-on keys no
@@ -94,12 +95,10 @@ def predictor_settings(model: str, skeleton: str) -> dict[str, ContinuationSetti
             model=model, skeleton=skeleton, long_method="model", remove_drift=False,
             self_check=False,
         ),
-        "{model} → history if periodic, no check": ContinuationSettings(
-            model=model, skeleton=skeleton, self_check=False
+        "{model} → history if periodic (the default before)": ContinuationSettings(
+            model=model, skeleton=skeleton, long_method="history-if-periodic"
         ),
-        "{model} → history if periodic, checked (the add-on's default)": ContinuationSettings(
-            model=model, skeleton=skeleton
-        ),
+        "{model}: the add-on's default": ContinuationSettings(model=model, skeleton=skeleton),
     }
 
 

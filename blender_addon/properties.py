@@ -44,7 +44,7 @@ class MotionSettings(bpy.types.PropertyGroup):
     long_method: bpy.props.EnumProperty(
         name="After the model's lead", items=[(key, key.replace("-", " ").capitalize(), text)
                                 for key, text in LONG_METHODS.items()],
-        default="history-if-periodic",
+        default="history",
         description="How a continuation goes on past the model's first moments",
     )
     remove_drift: bpy.props.BoolProperty(

@@ -14,8 +14,11 @@ way, and nowhere else on the add-on's path:
   model and keep the take's own pose in the result; both are reported;
 * the predictor continues the rows (:meth:`motion_core.runtime.Predictor.passes`
   owns the chaining of passes);
-* where the model goes on alone (no cycle to hand over to), it is checked on the
-  take itself: it continues a few earlier moments of the history, whose
+* past the model's lead the take's own history plays on (``long_method``, by default
+  ``history``: the take's own cycle after 0.4 s where it repeats, the moment that
+  best matches the cut after the model's first second where it does not);
+* where the model goes on alone (the horizon within its lead, or ``model``), it is
+  checked on the take itself: it continues a few earlier moments of the history, whose
   continuations are known, and its prediction is then trusted as far as that
   check says it beats holding the pose (:func:`check_on_take`);
 * the seam is blended: the prediction is offset, per joint, towards the
@@ -94,9 +97,17 @@ HEIGHT_MARGIN_MM = 100.0
 # How continuations go on past the model's first moments (benchmarks/long_horizon.py
 # measures them; motion_core.history_match has the figures behind the default).
 LONG_METHODS = {
+    "history": "the model first, then the moment of the take that best matches the cut "
+    "played on: after 0.4 s where the take repeats, after the model's first second where not",
     "history-if-periodic": "the model first, then the take's own cycle where it repeats",
     "model": "the model alone, pass after pass",
 }
+# Where the take does not repeat, the model leads for its own first second (where it
+# beats the take's history: H3.6M S5 72.0 mm at 0-1 s against 76.9 when handing over
+# at 0.4 s), then the best match plays on so the motion stays alive (joint speed at
+# 2-4 s 0.89 of the truth's against 0.49 with the model alone, for 188.2 mm against
+# 185.1; benchmarks/long_horizon.py).
+LATE_HANDOVER_S = 1.0
 # The check on the take (check_on_take): the model's continuation made at earlier
 # moments of the history, a quarter of a second apart, each compared with the second
 # of the take that followed. The trust is reached over RAMP_SECONDS: the model's first
@@ -191,7 +202,7 @@ class ContinuationSettings:
     blend_seconds: float = 0.12
     skeleton: str = "AUTO"  # or a skeleton name: which canonical skeleton to map to
     pad_history: bool = False  # repeat the first pose where the take is shorter than needed
-    long_method: str = "history-if-periodic"  # one of LONG_METHODS
+    long_method: str = "history"  # one of LONG_METHODS
     remove_drift: bool = True  # see without_drift
     variations: int = 1  # continuations made of the cut (continue_variations_steps)
     self_check: bool = True  # see check_on_take
@@ -438,7 +449,7 @@ def _global_root(motion: CanonicalMotion) -> tuple[np.ndarray, np.ndarray]:
 def continue_motion_steps(
     history: CanonicalMotion, predictor, horizon: int, blend_rows: int = 3,
     root: str = "continue", rate_hz: float | None = None,
-    long_method: str = "history-if-periodic", remove_drift: bool = True,
+    long_method: str = "history", remove_drift: bool = True,
     self_check: bool = True,
 ):
     """Continue ``history`` (T rows at ``rate_hz``, absolute root, the last at the cut)
@@ -449,10 +460,11 @@ def continue_motion_steps(
     rate_hz = rate_hz or _rate_of(history, predictor)
     model = yield from _model_rows(history, predictor, horizon, remove_drift)
     predicted, method = model.predicted, predictor.name
-    hands_over = _hands_over_to_history(model.rows, predictor, horizon, rate_hz, long_method)
+    lead = _history_lead(model.rows, predictor, horizon, rate_hz, long_method)
+    hands_over = lead is not None
     if hands_over:
-        predicted = hand_over_to_history(model.rows, predicted, rate_hz)
-        method += f", then the take's own cycle from {HANDOVER_S:g} s"
+        predicted = hand_over_to_history(model.rows, predicted, rate_hz, lead)
+        method += _played_on(lead)
     trust = _trust(model, self_check and not hands_over, horizon, rate_hz, blend_rows)
     return _continuation(model, predicted, method, blend_rows, root, rate_hz, trust)
 
@@ -460,7 +472,7 @@ def continue_motion_steps(
 def continue_variations_steps(
     history: CanonicalMotion, predictor, horizon: int, count: int, blend_rows: int = 3,
     root: str = "continue", rate_hz: float | None = None,
-    long_method: str = "history-if-periodic", remove_drift: bool = True,
+    long_method: str = "history", remove_drift: bool = True,
     self_check: bool = True,
 ):
     """``count`` different continuations of one cut (the same options as
@@ -491,16 +503,17 @@ def continue_variations_steps(
             "or make one continuation"
         )
     model = yield from _model_rows(history, predictor, horizon, remove_drift)
-    periodic = _hands_over_to_history(model.rows, predictor, horizon, rate_hz, long_method)
-    trust = _trust(model, self_check and not periodic, horizon, rate_hz, blend_rows)
+    lead = _history_lead(model.rows, predictor, horizon, rate_hz, long_method)
+    hands_over = lead is not None
+    trust = _trust(model, self_check and not hands_over, horizon, rate_hz, blend_rows)
     first = model.predicted
     method = predictor.name
-    if periodic:
-        first = hand_over_to_history(model.rows, first, rate_hz)
-        method += f", then the take's own cycle from {HANDOVER_S:g} s"
+    if hands_over:
+        first = hand_over_to_history(model.rows, first, rate_hz, lead)
+        method += _played_on(lead)
     # The default's own match (the best) is not played twice. The others are the
     # take's own motion played on: choices offered, at full strength.
-    lags = distinct_lags(model.rows, rate_hz, count - 1 + periodic)[periodic:]
+    lags = distinct_lags(model.rows, rate_hz, count - 1 + hands_over)[hands_over:]
     out = [_continuation(model, first, method, blend_rows, root, rate_hz, trust)]
     for lag in lags:
         played = hand_over_to_lag(model.rows, model.predicted, rate_hz, lag)
@@ -606,9 +619,10 @@ def check_on_take(model: _ModelRows, horizon: int, rate_hz: float, blend_rows: i
     Measured (benchmarks/real_takes.py, benchmarks/long_horizon.py): on the real-take
     corpus the takes the model continues on its own come closer to holding or better
     (a wave 1.12 -> 1.06 of holding's error at 1 s, a CMU walk 1.00 -> 0.98); on
-    H3.6M's test takes, the model's own data, it costs 0.1-0.6 mm to 1 s. Takes that
-    hand over to their own cycle are not checked: damping a cycle was better by
-    MPJPE there but kept a third less of the motion alive at 2-4 s."""
+    H3.6M's test takes, the model's own data, it costs 0.1-0.6 mm to 1 s. Where the
+    take's history plays on after the model's lead nothing is checked: damping a
+    cycle was better by MPJPE there but kept a third less of the motion alive at
+    2-4 s."""
     rows, predictor = model.rows, model.predictor
     length = min(horizon, int(round(CHECK_SECONDS * rate_hz)))
     stride = max(1, int(round(CHECK_STRIDE_SECONDS * rate_hz)))
@@ -641,19 +655,32 @@ def _trust(model: _ModelRows, check: bool, horizon: int, rate_hz: float,
     return check_on_take(model, horizon, rate_hz, blend_rows)
 
 
-def _hands_over_to_history(
+def _history_lead(
     rows: np.ndarray, predictor, horizon: int, rate_hz: float, long_method: str
-) -> bool:
-    """Whether the continuation goes on with the take's own cycle after the model's
-    first :data:`HANDOVER_S`: asked for, a trained model (a baseline stays itself),
-    reaching past it, and a history that repeats."""
-    return (
-        long_method == "history-if-periodic"
-        and predictor.trained
-        and horizon > HANDOVER_S * rate_hz
-        and len(rows) >= min_history_rows(rate_hz)
-        and is_periodic(rows, rate_hz)
-    )
+) -> float | None:
+    """How long the model leads before the take's own history plays on (seconds), or
+    None where it does not: asked for (``history``: :data:`HANDOVER_S` where the take
+    repeats, else :data:`LATE_HANDOVER_S`; ``history-if-periodic``: only where it
+    repeats), a trained model (a baseline stays itself), a horizon reaching past the
+    lead and history enough to match."""
+    if long_method not in ("history", "history-if-periodic") or not predictor.trained:
+        return None
+    if len(rows) < min_history_rows(rate_hz):
+        return None
+    if is_periodic(rows, rate_hz):
+        lead = HANDOVER_S
+    elif long_method == "history":
+        lead = LATE_HANDOVER_S
+    else:
+        return None
+    return lead if horizon > lead * rate_hz else None
+
+
+def _played_on(lead: float) -> str:
+    """What plays after the model's lead, in words."""
+    if lead == HANDOVER_S:
+        return f", then the take's own cycle from {lead:g} s"
+    return f", then the best-matching moment of the take from {lead:g} s"
 
 
 def _continuation(

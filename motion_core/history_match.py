@@ -244,8 +244,10 @@ def hand_over_after(
     )
 
 
-def hand_over_to_history(observed: np.ndarray, predicted: np.ndarray, rate_hz: float) -> np.ndarray:
-    """A model's prediction for its first :data:`HANDOVER_S`, crossfaded into the take's
-    own continuation. (T, W), (H, W) -> (H, W)."""
+def hand_over_to_history(
+    observed: np.ndarray, predicted: np.ndarray, rate_hz: float, lead_s: float = HANDOVER_S
+) -> np.ndarray:
+    """A model's prediction for its first ``lead_s``, crossfaded into the take's own
+    continuation. (T, W), (H, W) -> (H, W)."""
     history = continue_history(observed, len(predicted), rate_hz)
-    return hand_over_after(predicted, history, HANDOVER_S, rate_hz)
+    return hand_over_after(predicted, history, lead_s, rate_hz)

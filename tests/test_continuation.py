@@ -7,6 +7,7 @@ from motion_core.continuation import (
     CONTACT_MM,
     FEET,
     HOLD_Z,
+    LATE_HANDOVER_S,
     RAMP_SECONDS,
     TURN_FADE_SECONDS,
     ContinuationError,
@@ -327,8 +328,9 @@ def test_a_model_that_loses_to_holding_on_the_take_is_damped_towards_the_pose():
         return float(geodesic_angle(expmap_to_rotmat(result.motion.expmaps[rows, 1:]),
                                     expmap_to_rotmat(still.expmaps[-1:, 1:])).max())
 
-    checked = continue_motion(still, predictor, 50, remove_drift=False)
-    unchecked = continue_motion(still, predictor, 50, remove_drift=False, self_check=False)
+    alone = dict(remove_drift=False, long_method="model")  # the model going on alone
+    checked = continue_motion(still, predictor, 50, **alone)
+    unchecked = continue_motion(still, predictor, 50, self_check=False, **alone)
     after_ramp = slice(int(RAMP_SECONDS * 25) + 1, None)
     assert "0% of the way from the pose" in checked.method
     assert moved(checked, after_ramp) < 1e-6 < 0.05 < moved(unchecked, after_ramp)
@@ -357,3 +359,33 @@ def test_a_real_walk_continued_travels_at_the_pace_its_feet_set(data_root):
         got = result.motion
         ratios.append(ground_speed(got.root_positions[25:]) / ground_speed(absolute[124:, :3]))
     assert len(ratios) >= 4 and 0.8 < np.mean(ratios) < 1.2
+
+
+def test_a_take_that_does_not_repeat_plays_on_from_its_best_match_after_the_models_second(
+    data_root,
+):
+    rows = datasets.load_take(datasets.h36m_take(5, "greeting", 1), data_root)
+    predictor = runtime.load("dgcn-h36m")
+
+    def speed(m: CanonicalMotion) -> float:  # mean joint speed, root zeroed, mm a row
+        positions = forward_kinematics(m.frames, H36M, zero_root=True)
+        return float(np.linalg.norm(np.diff(positions, axis=0), axis=-1).mean())
+
+    checked = 0
+    for cut in range(100, len(rows) - 100, 100):
+        history = CanonicalMotion.from_frames(rows_to_absolute(rows[cut - 100 : cut], H36M))
+        default = continue_motion(history, predictor, 100)
+        if "own cycle" in default.method:  # this stretch repeats: the 0.4 s hand-over
+            continue
+        assert "best-matching moment of the take from 1 s" in default.method
+        alone = continue_motion(history, predictor, 100, long_method="model", self_check=False)
+        lead = int(LATE_HANDOVER_S * 25)  # the model's own rows, before the hand-over
+        np.testing.assert_allclose(default.motion.expmaps[:lead], alone.motion.expmaps[:lead])
+        late = slice(50, None)  # 2-4 s
+        moving = [speed(CanonicalMotion(m.root_positions[late], m.expmaps[late]))
+                  for m in (default.motion, alone.motion)]
+        assert moving[0] > 2 * moving[1]
+        short = continue_motion(history, predictor, lead)  # within the lead: the model alone
+        assert "best-matching" not in short.method
+        checked += 1
+    assert checked >= 3
