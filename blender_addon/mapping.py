@@ -174,7 +174,8 @@ def _detected(bones: RigBones) -> humanoid.Humanoid | NotHumanoidError:
     return _DETECTED[key]
 
 
-# A pose that shows the structure once shows it for good: by bone names and parents.
+# A pose that shows the structure once shows it for good: by bone names, parents and
+# the take scanned (a rig that had no take, or another one, is scanned again).
 _POSED: dict[tuple, humanoid.Humanoid | None] = {}
 _SCANNED_POSES = 8
 
@@ -183,11 +184,12 @@ def _detected_in_poses(armature, owner) -> humanoid.Humanoid | None:
     """The structure read from the pose now, else from poses across the take (a run or
     a kick may not show legs hanging below the spine at every frame); None if none does."""
     bones = armature.bones
-    key = (tuple(b.name for b in bones), tuple(b.parent.name if b.parent else "" for b in bones))
+    action = owner.animation_data.action if owner.animation_data else None
+    key = (tuple(b.name for b in bones), tuple(b.parent.name if b.parent else "" for b in bones),
+           action.name if action is not None else None)
     if key in _POSED:
         return _POSED[key]
     found = _detected(rig_bones(armature, posed=True))
-    action = owner.animation_data.action if owner.animation_data else None
     if isinstance(found, NotHumanoidError) and action is not None:
         scene = bpy.context.scene
         current = scene.frame_current, scene.frame_subframe

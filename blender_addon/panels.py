@@ -17,7 +17,7 @@ def _panel_skeleton(obj, choice: str) -> str:
     rig maps to none) the menu's choice, Human3.6M for "By the mapping"."""
     try:
         return session.choose_skeleton(obj, choice)
-    except (mapping.MappingError, session.ContinuationError):
+    except session.ContinuationError:
         return "h36m" if choice == "AUTO" else choice
 
 

@@ -49,6 +49,7 @@ import bpy  # noqa: E402
 import numpy as np  # noqa: E402
 
 from blender_addon import ghost, mapping, session  # noqa: E402
+from blender_addon.rig import scene_fps  # noqa: E402
 from motion_cli import plot, raster, render, report  # noqa: E402
 from motion_core.continuation import (  # noqa: E402
     CYCLE_HISTORY_SECONDS,
@@ -551,7 +552,7 @@ def captions(errors: dict, fps: float, frame: int) -> list[str]:
 
 # ---- one input -----------------------------------------------------------------
 def render_comparison(obj, scene, args, errors: dict, title: str, out: Path) -> None:
-    fps = scene.render.fps / scene.render.fps_base
+    fps = scene_fps(scene)
     cut = errors["cut_frame"]
     start = float(obj.animation_data.action.frame_range[0])
     step = max(1, int(round(fps / MAX_VIDEO_FPS)))
@@ -579,7 +580,7 @@ def run_one(path: Path, name: str, args: argparse.Namespace) -> dict:
     measured = continue_take(obj, scene, args, cut)
     out = args.out / name
     out.mkdir(parents=True, exist_ok=True)
-    fps = scene.render.fps / scene.render.fps_base
+    fps = scene_fps(scene)
     errors = errors_record(path, measured, cut, fps)
     (out / "errors.json").write_text(json.dumps(errors, indent=2, allow_nan=False) + "\n")
     if errors["horizon_ms"]:

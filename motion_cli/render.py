@@ -36,6 +36,7 @@ from mathutils import Matrix, Vector
 
 from blender_addon import mapping
 from blender_addon.ghost import GHOST_COLOR
+from blender_addon.rig import scene_fps
 from motion_cli import body, plot, raster
 
 PREDICTION_COLOR = (1.0, 0.42, 0.05, 1.0)
@@ -384,7 +385,7 @@ def stage_comparison(
     if ghost is not None:
         _shift(ghost, offset)
     # The truth stands `separation` to the right: the pair's middle is half of it.
-    fps = scene.render.fps / scene.render.fps_base
+    fps = scene_fps(scene)
     track = _follow(frames, roots + screen_right * separation / 2, fps)
     track[:, 2] = ground_z + 0.5 * height
     camera, distance = _camera(collection, size, height, separation + height)

@@ -55,6 +55,7 @@ from motion_core.history_match import (
     hand_over_to_history,
     is_periodic,
     min_history_rows,
+    rows_for,
 )
 from motion_core.kinematics import forward_kinematics
 from motion_core.retarget import CanonicalMotion
@@ -265,6 +266,11 @@ def _turn_ground(xz: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     return np.stack([c * xz[..., 0] + s * xz[..., 1], -s * xz[..., 0] + c * xz[..., 1]], -1)
 
 
+def _root_history(rate_hz: float) -> slice:
+    """The last :data:`ROOT_HISTORY_SECONDS` of rows (at least two)."""
+    return slice(-max(2, int(round(ROOT_HISTORY_SECONDS * rate_hz))), None)
+
+
 def continue_root(
     observed: tuple[np.ndarray, np.ndarray], predicted: tuple[np.ndarray, np.ndarray] | None,
     mode: str, rate_hz: float, horizon: int | None = None,
@@ -288,7 +294,7 @@ def continue_root(
     horizon = len(pred_positions)
     steps = np.arange(1, horizon + 1, dtype=np.float64)
     yaw_last = heading(obs_rotations[-1])
-    recent = slice(-max(2, int(round(ROOT_HISTORY_SECONDS * rate_hz))), None)
+    recent = _root_history(rate_hz)
     if mode == "continue" and len(obs_positions) >= 2:
         yaws = np.unwrap(heading(obs_rotations[recent]))
         turn_rate = np.polyfit(np.arange(len(yaws)), yaws, 1)[0]  # the trend, not the sway
@@ -459,13 +465,9 @@ def continue_motion_steps(
     (:func:`model_rate`)."""
     rate_hz = rate_hz or _rate_of(history, predictor)
     model = yield from _model_rows(history, predictor, horizon, remove_drift)
-    predicted, method = model.predicted, predictor.name
-    lead = _history_lead(model.rows, predictor, horizon, rate_hz, long_method)
-    hands_over = lead is not None
-    if hands_over:
-        predicted = hand_over_to_history(model.rows, predicted, rate_hz, lead)
-        method += _played_on(lead)
-    trust = _trust(model, self_check and not hands_over, horizon, rate_hz, blend_rows)
+    predicted, method, trust, _ = _default_rows(
+        model, horizon, rate_hz, long_method, self_check, blend_rows
+    )
     return _continuation(model, predicted, method, blend_rows, root, rate_hz, trust)
 
 
@@ -503,14 +505,9 @@ def continue_variations_steps(
             "or make one continuation"
         )
     model = yield from _model_rows(history, predictor, horizon, remove_drift)
-    lead = _history_lead(model.rows, predictor, horizon, rate_hz, long_method)
-    hands_over = lead is not None
-    trust = _trust(model, self_check and not hands_over, horizon, rate_hz, blend_rows)
-    first = model.predicted
-    method = predictor.name
-    if hands_over:
-        first = hand_over_to_history(model.rows, first, rate_hz, lead)
-        method += _played_on(lead)
+    first, method, trust, hands_over = _default_rows(
+        model, horizon, rate_hz, long_method, self_check, blend_rows
+    )
     # The default's own match (the best) is not played twice. The others are the
     # take's own motion played on: choices offered, at full strength.
     lags = distinct_lags(model.rows, rate_hz, count - 1 + hands_over)[hands_over:]
@@ -625,7 +622,7 @@ def check_on_take(model: _ModelRows, horizon: int, rate_hz: float, blend_rows: i
     2-4 s."""
     rows, predictor = model.rows, model.predictor
     length = min(horizon, int(round(CHECK_SECONDS * rate_hz)))
-    stride = max(1, int(round(CHECK_STRIDE_SECONDS * rate_hz)))
+    stride = rows_for(CHECK_STRIDE_SECONDS, rate_hz)
     ends = [end for end in len(rows) - 1 - length - stride * np.arange(CHECK_MOMENTS)
             if end >= predictor.min_history - 1]
     if not ends:
@@ -644,6 +641,22 @@ def check_on_take(model: _ModelRows, horizon: int, rate_hz: float, blend_rows: i
                         for r in (candidates, truth))
     error = np.linalg.norm(positions - truth, axis=-1).mean(axis=(1, 2, 3))  # per level
     return float(TRUST_LEVELS[np.argmin(error)])
+
+
+def _default_rows(
+    model: _ModelRows, horizon: int, rate_hz: float, long_method: str, self_check: bool,
+    blend_rows: int,
+) -> tuple[np.ndarray, str, float, bool]:
+    """The default continuation's rows before the seam: the model's, the take's history
+    played on after its lead as ``long_method`` says, else the model checked on the
+    take. -> (rows (H, W), method in words, trust, whether the history plays on)."""
+    predicted, method = model.predicted, model.predictor.name
+    lead = _history_lead(model.rows, model.predictor, horizon, rate_hz, long_method)
+    if lead is not None:
+        predicted = hand_over_to_history(model.rows, predicted, rate_hz, lead)
+        method += _played_on(lead)
+    trust = _trust(model, self_check and lead is None, horizon, rate_hz, blend_rows)
+    return predicted, method, trust, lead is not None
 
 
 def _trust(model: _ModelRows, check: bool, horizon: int, rate_hz: float,
@@ -709,7 +722,9 @@ def _continuation(
         predicted_root = (positions[1:], rotations[1:])
     positions, rotations = continue_root(observed_root, predicted_root, root, rate_hz, horizon)
     if root == "continue":
-        positions[:, [0, 2]] = _planted_ground(model, predicted, positions, rotations, rate_hz)
+        positions[:, [0, 2]] = _planted_ground(
+            model, predicted, observed_root, positions, rotations, rate_hz
+        )
     expmaps = predicted[:, 3:].reshape(len(predicted), -1, 3)
     expmaps[:, 0] = rotmat_to_expmap(rotations.swapaxes(-1, -2))
     motion = CanonicalMotion(
@@ -721,26 +736,27 @@ def _continuation(
                         method)
 
 
-def _planted_ground(model: _ModelRows, predicted: np.ndarray, positions: np.ndarray,
-                    rotations: np.ndarray, rate_hz: float) -> np.ndarray:
+def _planted_ground(model: _ModelRows, predicted: np.ndarray, observed_root,
+                    positions: np.ndarray, rotations: np.ndarray, rate_hz: float) -> np.ndarray:
     """:func:`travel_on_planted_feet` for a continuation: each foot joint's floor is the
     lowest it went over the last :data:`ROOT_HISTORY_SECONDS`, and the take is grounded
     where some foot was within :data:`CONTACT_MM` of its floor all that time. (H, W)
-    rows, the continued root (H, 3), (H, 3, 3) -> its ground path (H, 2)."""
-    skeleton, observed = model.skeleton, model.history
+    rows, the observed root (:func:`_global_root`), the continued root (H, 3), (H, 3, 3)
+    -> its ground path (H, 2)."""
+    skeleton = model.skeleton
     feet = [skeleton.index(name) for name in FEET]
-    recent = model.continuous[-max(2, int(round(ROOT_HISTORY_SECONDS * rate_hz))):]
+    recent = model.continuous[_root_history(rate_hz)]
     heights_seen = forward_kinematics(recent, skeleton)[:, feet, 1]  # (T, F)
     floors = heights_seen.min(0)
     grounded = bool(((heights_seen - floors).min(-1) <= CONTACT_MM).all())
-    cut_rotation = _global_root(observed)[1][-1:]
+    observed_positions, observed_rotations = observed_root
     rows = np.concatenate([model.rows[-1:], predicted])
     local_feet = forward_kinematics(rows, skeleton, zero_root=True)[:, feet]
     path = travel_on_planted_feet(
-        np.concatenate([observed.root_positions[-1:, [0, 2]], positions[:, [0, 2]]]),
+        np.concatenate([observed_positions[-1:, [0, 2]], positions[:, [0, 2]]]),
         local_feet,
-        np.concatenate([cut_rotation, rotations]),
-        np.concatenate([observed.root_positions[-1:, 1], positions[:, 1]]),
+        np.concatenate([observed_rotations[-1:], rotations]),
+        np.concatenate([observed_positions[-1:, 1], positions[:, 1]]),
         floors,
         grounded,
     )

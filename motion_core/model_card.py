@@ -154,6 +154,7 @@ CRITERIA_WINDOW = [2.0, 4.0]  # issue 14 judges long continuations 2-4 s after t
 MAX_ERROR_OVER_ZERO = 0.85  # MPJPE at most this fraction of zero-velocity's
 MIN_SPEED_OVER_TRUTH = 0.7  # joint speed at least this fraction of the truth's
 MAX_SLIDING_OVER_TRUTH = 1.5  # foot sliding at most this multiple of the truth's
+LONG_HORIZON_HEADING = "## Long continuations"
 
 
 def _fixed(value: float | None, decimals: int) -> str:
@@ -248,7 +249,9 @@ def long_horizon_section(weights, results: dict, source: Path) -> list[str]:
     ]
 
 
-LONG_HORIZON_HEADING = "## Long continuations"
+def long_horizon_from(weights, path: Path) -> list[str]:
+    """:func:`long_horizon_section` from a ``benchmarks/long_horizon.py`` JSON file."""
+    return long_horizon_section(weights, json.loads(path.read_text()), path)
 
 
 def with_long_horizon_section(card_text: str, section: list[str]) -> str:
@@ -367,9 +370,7 @@ def card(
             weights, results[metrics[0]], curve, ablation, ablation_curve, data_root
         )
     if long_horizon is not None:
-        lines += long_horizon_section(
-            weights, json.loads(long_horizon.read_text()), long_horizon
-        )
+        lines += long_horizon_from(weights, long_horizon)
     return "\n".join(lines) + "\n"
 
 
@@ -395,10 +396,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.only_long_horizon:
         if args.long_horizon is None or not out.is_file():
             parser.error("--only-long-horizon needs --long-horizon and an existing card")
-        section = long_horizon_section(
-            load_weights(args.weights), json.loads(args.long_horizon.read_text()),
-            args.long_horizon,
-        )
+        section = long_horizon_from(load_weights(args.weights), args.long_horizon)
         out.write_text(with_long_horizon_section(out.read_text(), section))
         print(f"rewrote the long continuations of {out}")
         return 0

@@ -338,7 +338,7 @@ def bone_basis_from_targets(
     to_armature = np.linalg.inv(object_world)
     object_rotation = rotation_part(object_world)
     held_basis = np.asarray(held_basis, dtype=np.float64)
-    held_pose = pose_from_basis(parents, rest_local, held_basis[None])[0]
+    held_pose = pose_from_basis(parents, rest_local, held_basis[None])[0] if carriers else None
     basis = np.broadcast_to(held_basis, (frames,) + held_basis.shape).copy()
     pose = np.empty_like(basis)
     for b in _pose_order(parents, carriers):

@@ -179,7 +179,7 @@ def _dgcn_predictor(weights: Weights) -> Predictor:
 
     def one_pass(rows: np.ndarray, count: int) -> np.ndarray:
         out = np.repeat(rows[:, -1:], native, axis=1)  # root and unused columns keep their value
-        out[..., nodes] = dgcn_pass(rows[..., nodes], count)
+        out[..., nodes] = dgcn_pass(rows[:, -history:][..., nodes], count)  # cut, then pick
         return out
 
     return _trained(weights, history, one_pass, native)
