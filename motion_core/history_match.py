@@ -221,6 +221,11 @@ HANDOVER_S = 0.4  # the model's own first moments
 HANDOVER_BLEND_S = 0.3  # then a crossfade this long into the history's continuation
 PERIOD_MIN_RMS_MM = 10.0  # joints that wobble less than this do not make a cycle
 OBSERVED_MIN_CYCLES = 1.25  # 2 s of history holds 1.3 of H3.6M's slowest strides
+# A cycle held this well (pooled lag correlation at the period) plays on; below it the
+# model leads for LATE_HANDOVER_S instead. At 0.5 an in-place Mixamo clip (0.67-0.73)
+# played a loose cycle at 1.37 times holding's error at 1 s (1.09 with the model's lead);
+# H3.6M's 0-1 s error fell 72.0 -> 70.2 mm with speed and walking period unchanged.
+PERIOD_MIN_CORRELATION = 0.75
 
 
 def is_periodic(observed: np.ndarray, rate_hz: float) -> bool:
@@ -229,7 +234,8 @@ def is_periodic(observed: np.ndarray, rate_hz: float) -> bool:
     observed = np.asarray(observed, dtype=np.float64)
     poses = forward_kinematics(observed, skeleton_for_width(observed.shape[-1]), zero_root=True)
     period = dominant_period(
-        poses, rate_hz, min_cycles=OBSERVED_MIN_CYCLES, min_rms=PERIOD_MIN_RMS_MM
+        poses, rate_hz, min_cycles=OBSERVED_MIN_CYCLES, min_rms=PERIOD_MIN_RMS_MM,
+        min_correlation=PERIOD_MIN_CORRELATION,
     )
     return period is not None
 

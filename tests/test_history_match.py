@@ -1,9 +1,16 @@
 import numpy as np
 import pytest
 
-from motion_core.history_match import continue_history, hand_over, history_match, match_lag
+from motion_core.history_match import (
+    PERIOD_MIN_CORRELATION,
+    continue_history,
+    hand_over,
+    history_match,
+    is_periodic,
+    match_lag,
+)
 from motion_core.kinematics import forward_kinematics
-from motion_core.periodicity import dominant_period
+from motion_core.periodicity import dominant_period, lag_correlation
 from motion_core.root_motion import rows_to_trajectory, trajectory_to_rows, yaw_matrix
 from motion_core.rotations import expmap_to_rotmat, geodesic_angle
 from motion_core.skeleton import get_skeleton
@@ -145,3 +152,21 @@ def test_the_root_height_is_blended_at_the_seam_too():
     truth = 70.0 * walking_rows("cmu", 60)[50:, 1]
     assert abs(height[0] - truth[0] - 50.0) < 1.0 and abs(unblended[0] - truth[0]) < 1e-6
     np.testing.assert_allclose(height[5:9], truth[5:9], atol=1e-6)
+
+
+def test_a_loosely_held_cycle_does_not_count_as_periodic():
+    """A take whose last cycle matches the one before only loosely (pooled correlation at
+    the period between the detector's floor and PERIOD_MIN_CORRELATION) is left to the
+    model: a loose cycle played on beat holding still on no real take."""
+    skeleton = get_skeleton("h36m")
+    clean = walking_rows("h36m", 60)
+    noisy = clean.copy()
+    rng = np.random.default_rng(3)
+    noisy[:, skeleton.joint_dims] += rng.normal(0.0, 0.12, (60, len(skeleton.joint_dims)))
+    correlations = []
+    for rows in (clean, noisy):
+        poses = forward_kinematics(rows, skeleton, zero_root=True).reshape(60, -1)
+        correlations.append(lag_correlation(poses)[PERIOD - 1 : PERIOD + 2].max())
+    assert correlations[0] > 0.9 and 0.5 < correlations[1] < PERIOD_MIN_CORRELATION
+    assert is_periodic(clean, RATE)
+    assert not is_periodic(noisy, RATE)
