@@ -13,7 +13,9 @@ from motion_core.continuation import (
 from . import preferences
 
 ROOT_ITEMS = [
-    ("continue", "Continue", "Keep the observed walking speed and turning rate"),
+    ("continue", "Continue",
+     "Travel as the planted feet push, turning at the observed rate; feet on the ground "
+     "stay where they land"),
     ("in_place", "In place", "Keep the root where it is at the cut"),
 ]
 HORIZON_UNITS = [("SECONDS", "Seconds", ""), ("FRAMES", "Frames", "")]

@@ -15,8 +15,8 @@ way, and nowhere else on the add-on's path:
 * the predictor continues the rows (:meth:`motion_core.runtime.Predictor.passes`
   owns the chaining of passes);
 * past the model's lead the take's own history plays on (``long_method``, by default
-  ``history``: the take's own cycle after 0.4 s where it repeats, the moment that
-  best matches the cut after the model's first second where it does not);
+  ``history``: the take's own cycle after 0.4 s where it repeats closely, the moment
+  that best matches the cut after the model's first second where it does not);
 * where the model goes on alone (the horizon within its lead, or ``model``), it is
   checked on the take itself: it continues a few earlier moments of the history, whose
   continuations are known, and its prediction is then trusted as far as that
@@ -34,7 +34,10 @@ way, and nowhere else on the add-on's path:
   H3.6M's last per-frame root delta would keep the body tipping over. With
   ``"continue"`` the ground path then follows the feet: wherever a foot is planted
   the root moves by what that foot pushed (:func:`travel_on_planted_feet`), so a
-  prediction whose legs stop does not skate on at the observed speed.
+  prediction whose legs stop does not skate on at the observed speed, and then every
+  foot on the ground is held where it landed, the legs bent to keep it there
+  (:func:`motion_core.foot_lock.lock_planted_feet`; a model's continuations only: a
+  baseline stays itself).
 
 Axes are the canonical frame's (Y up, facing +Z).
 """
@@ -50,6 +53,7 @@ import numpy as np
 from motion_core import runtime
 from motion_core.baselines import BASELINES, constant_velocity
 from motion_core.datasets import ROW_RATE_HZ
+from motion_core.foot_lock import lock_planted_feet
 from motion_core.history_match import (
     HANDOVER_S,
     hand_over_to_history,
@@ -79,6 +83,7 @@ TURN_FADE_SECONDS = 0.5
 # stops moving its legs stops travelling instead of skating on. A take that never had
 # every foot off the ground (a walk, a dance) keeps its lowest foot planted throughout.
 CONTACT_MM = 50.0
+FOOT_LOCK_MM = 20.0  # an ankle this near the lowest it went in the second before stays put
 FEET = ("LeftFoot", "RightFoot", "LeftToeBase", "RightToeBase")
 MAX_HORIZON_SECONDS = 60.0
 MAX_BLEND_SECONDS = 1.0
@@ -731,6 +736,11 @@ def _continuation(
         np.concatenate([history.root_positions[-1:], positions]),
         np.concatenate([model.continuous[-1:, 3:].reshape(1, -1, 3), expmaps]),
     )
+    # In place, a walk's feet cannot stay where they stepped; a baseline stays itself.
+    if root == "continue" and model.predictor.trained:
+        motion = CanonicalMotion.from_frames(
+            lock_planted_feet(motion.frames, skeleton, FOOT_LOCK_MM, rate_hz)
+        )
     held_names = tuple(skeleton.joint_names[j] for j in model.held)
     return Continuation(motion, model.predictor.name, skeleton, held_names, model.warnings,
                         method)

@@ -31,7 +31,8 @@ from pathlib import Path
 import numpy as np
 
 from motion_core import baselines, datasets, models, protocol, runtime, thesis_results
-from motion_core.history_match import HANDOVER_BLEND_S, HANDOVER_S
+from motion_core.continuation import LATE_HANDOVER_S
+from motion_core.history_match import HANDOVER_BLEND_S, HANDOVER_S, PERIOD_MIN_CORRELATION
 from motion_core.runtime.weights import load_weights
 
 LICENCES = {
@@ -221,8 +222,10 @@ def long_horizon_section(weights, results: dict, source: Path) -> list[str]:
         f"{results['settings']}; {zero['windows']} windows of {LONG_HORIZON_DATA[dataset]}. "
         "The add-on's default is its own core call (`continuation.continue_motion`): drift "
         f"removed, the model's first {HANDOVER_S:g} s crossfaded over {HANDOVER_BLEND_S:g} s "
-        "into the take's own cycle where the observed history repeats, else the model alone "
-        "checked on the take; the root travelling on the planted feet.",
+        "into the take's own cycle where the observed history repeats closely (lag "
+        f"correlation {PERIOD_MIN_CORRELATION:g} at the period), else its first "
+        f"{LATE_HANDOVER_S:g} s into the moment of the take that best matches the cut; the "
+        "root travelling on the planted feet, and feet on the ground held where they landed.",
         "",
         "| | " + " | ".join(header) + " |",
         "|---|" + "---|" * len(header),

@@ -115,6 +115,19 @@ def joint_speed(positions: np.ndarray, rate_hz: float) -> np.ndarray:
     return steps.mean(-1) * rate_hz
 
 
+def local_floor(heights: np.ndarray, rate_hz: float, window_s: float = FLOOR_WINDOW_S,
+                trailing: bool = False) -> np.ndarray:
+    """The ground under a foot: its lowest height within ``window_s`` around each frame,
+    or, ``trailing``, over the ``window_s`` up to it (what was known by then). A take's
+    height can drift, so the lowest over the whole take is no floor.
+    (..., T, F) -> (..., T, F)."""
+    reach = max(0, int(round(window_s * rate_hz / 2)))
+    before, after = (2 * reach, 0) if trailing else (reach, reach)
+    edges = [(0, 0)] * (heights.ndim - 2) + [(before, after), (0, 0)]
+    padded = np.pad(heights, edges, mode="edge")
+    return np.lib.stride_tricks.sliding_window_view(padded, 2 * reach + 1, axis=-2).min(-1)
+
+
 def foot_sliding(
     positions: np.ndarray,
     feet: np.ndarray | list[int],
@@ -136,11 +149,7 @@ def foot_sliding(
     positions = np.asarray(positions, dtype=np.float64)
     feet_positions = positions[..., np.asarray(feet), :]  # (..., T, F, 3)
     height = feet_positions[..., 1]
-    reach = max(0, int(round(floor_window_s * rate_hz / 2)))
-    edges = [(0, 0)] * (height.ndim - 2) + [(reach, reach), (0, 0)]
-    padded = np.pad(height, edges, mode="edge")
-    floor = np.lib.stride_tricks.sliding_window_view(padded, 2 * reach + 1, axis=-2).min(-1)
-    low = height <= floor + threshold_mm
+    low = height <= local_floor(height, rate_hz, floor_window_s) + threshold_mm
     planted = low[..., 1:, :] & low[..., :-1, :]  # (..., T-1, F)
     ground_steps = np.diff(feet_positions[..., [0, 2]], axis=-3)
     speed = np.linalg.norm(ground_steps, axis=-1) * rate_hz

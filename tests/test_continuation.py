@@ -328,7 +328,8 @@ def test_a_model_that_loses_to_holding_on_the_take_is_damped_towards_the_pose():
         return float(geodesic_angle(expmap_to_rotmat(result.motion.expmaps[rows, 1:]),
                                     expmap_to_rotmat(still.expmaps[-1:, 1:])).max())
 
-    alone = dict(remove_drift=False, long_method="model")  # the model going on alone
+    # The model going on alone; in place, so no planted foot bends the held legs.
+    alone = dict(remove_drift=False, long_method="model", root="in_place")
     checked = continue_motion(still, predictor, 50, **alone)
     unchecked = continue_motion(still, predictor, 50, self_check=False, **alone)
     after_ramp = slice(int(RAMP_SECONDS * 25) + 1, None)
@@ -374,11 +375,13 @@ def test_a_take_that_does_not_repeat_plays_on_from_its_best_match_after_the_mode
     checked = 0
     for cut in range(100, len(rows) - 100, 100):
         history = CanonicalMotion.from_frames(rows_to_absolute(rows[cut - 100 : cut], H36M))
-        default = continue_motion(history, predictor, 100)
+        # In place: held feet would tie the model's rows to the history played after them.
+        default = continue_motion(history, predictor, 100, root="in_place")
         if "own cycle" in default.method:  # this stretch repeats: the 0.4 s hand-over
             continue
         assert "best-matching moment of the take from 1 s" in default.method
-        alone = continue_motion(history, predictor, 100, long_method="model", self_check=False)
+        alone = continue_motion(history, predictor, 100, long_method="model", self_check=False,
+                                root="in_place")
         lead = int(LATE_HANDOVER_S * 25)  # the model's own rows, before the hand-over
         np.testing.assert_allclose(default.motion.expmaps[:lead], alone.motion.expmaps[:lead])
         late = slice(50, None)  # 2-4 s
