@@ -289,16 +289,16 @@ def commit(plan: Plan, continuations: list[Continuation]) -> Result:
 
 
 def _pace_warning(plan: Plan, continuation: Continuation) -> list[str]:
-    """Past about a second a model slows towards its training data's mean pose; only a
-    take that repeats goes on at its own pace (its cycle takes over)."""
+    """Past about a second a model slows towards its training data's mean pose; where the
+    take's own history takes over after the model's lead, it goes on at the take's pace."""
     if (
         plan.settings.horizon_seconds <= 1.0 + 1e-6
-        or continuation.method != continuation.model  # the take's cycle took over
+        or continuation.history_plays_on  # the take's own motion took over
         or not plan.predictor.trained  # a baseline is what it is
     ):
         return []
-    return ["past about 1 s the motion slows down: the take does not repeat, so its own "
-            "cycle cannot take over from the model"]
+    return ["past about 1 s the motion slows down: the model goes on alone there (After the "
+            "model's lead: History plays the take's own motion on instead)"]
 
 
 def _variation_state(name: str, method: str, error) -> dict:

@@ -53,7 +53,7 @@ import numpy as np
 from motion_core import runtime
 from motion_core.baselines import BASELINES, constant_velocity
 from motion_core.datasets import ROW_RATE_HZ
-from motion_core.foot_lock import lock_planted_feet
+from motion_core.foot_lock import FLOOR_SECONDS, lock_planted_feet
 from motion_core.history_match import (
     HANDOVER_S,
     hand_over_to_history,
@@ -83,7 +83,7 @@ TURN_FADE_SECONDS = 0.5
 # stops moving its legs stops travelling instead of skating on. A take that never had
 # every foot off the ground (a walk, a dance) keeps its lowest foot planted throughout.
 CONTACT_MM = 50.0
-FOOT_LOCK_MM = 20.0  # an ankle this near the lowest it went in the second before stays put
+FOOT_LOCK_MM = 20.0  # an ankle or toe this near the lowest it went in the second before stays
 FEET = ("LeftFoot", "RightFoot", "LeftToeBase", "RightToeBase")
 MAX_HORIZON_SECONDS = 60.0
 MAX_BLEND_SECONDS = 1.0
@@ -262,6 +262,7 @@ class Continuation:
     held_joints: tuple[str, ...]  # kept at the take's pose at the cut (outside training)
     warnings: tuple[str, ...]
     method: str  # what made the motion, in words (the panel and reports show it)
+    history_plays_on: bool = False  # the take's own history took over from the model
 
 
 # ---- the root ------------------------------------------------------------------
@@ -470,10 +471,10 @@ def continue_motion_steps(
     (:func:`model_rate`)."""
     rate_hz = rate_hz or _rate_of(history, predictor)
     model = yield from _model_rows(history, predictor, horizon, remove_drift)
-    predicted, method, trust, _ = _default_rows(
+    predicted, method, trust, hands_over = _default_rows(
         model, horizon, rate_hz, long_method, self_check, blend_rows
     )
-    return _continuation(model, predicted, method, blend_rows, root, rate_hz, trust)
+    return _continuation(model, predicted, method, blend_rows, root, rate_hz, trust, hands_over)
 
 
 def continue_variations_steps(
@@ -516,11 +517,12 @@ def continue_variations_steps(
     # The default's own match (the best) is not played twice. The others are the
     # take's own motion played on: choices offered, at full strength.
     lags = distinct_lags(model.rows, rate_hz, count - 1 + hands_over)[hands_over:]
-    out = [_continuation(model, first, method, blend_rows, root, rate_hz, trust)]
+    out = [_continuation(model, first, method, blend_rows, root, rate_hz, trust, hands_over)]
     for lag in lags:
         played = hand_over_to_lag(model.rows, model.predicted, rate_hz, lag)
         text = f"{predictor.name}, then the take from {lag / rate_hz:.2f} s back"
-        out.append(_continuation(model, played, text, blend_rows, root, rate_hz))
+        out.append(_continuation(model, played, text, blend_rows, root, rate_hz,
+                                 history_plays_on=True))
     if len(out) < count:
         note = (f"only {len(out)} distinct continuations of {count}: the history before the "
                 "cut holds no more stretches far enough apart to play on from")
@@ -703,7 +705,7 @@ def _played_on(lead: float) -> str:
 
 def _continuation(
     model: _ModelRows, predicted: np.ndarray, method: str, blend_rows: int, root: str,
-    rate_hz: float, trust: float = 1.0,
+    rate_hz: float, trust: float = 1.0, history_plays_on: bool = False,
 ) -> Continuation:
     """Predicted rows (H, W) -> the Continuation: the seam blended, taken ``trust`` of the
     way from the pose at the cut, the root continued (travelling on the planted feet,
@@ -738,12 +740,15 @@ def _continuation(
     )
     # In place, a walk's feet cannot stay where they stepped; a baseline stays itself.
     if root == "continue" and model.predictor.trained:
-        motion = CanonicalMotion.from_frames(
-            lock_planted_feet(motion.frames, skeleton, FOOT_LOCK_MM, rate_hz)
-        )
+        before = model.continuous[-rows_for(FLOOR_SECONDS, rate_hz) - 1 : -1]  # the floor
+        locked = lock_planted_feet(np.concatenate([before, motion.frames]), skeleton,
+                                   FOOT_LOCK_MM, rate_hz, len(before) + 1, model.held)
+        if not np.array_equal(locked[len(before):], motion.frames):
+            motion = CanonicalMotion.from_frames(locked[len(before):])
+            method += ", planted feet held"
     held_names = tuple(skeleton.joint_names[j] for j in model.held)
     return Continuation(motion, model.predictor.name, skeleton, held_names, model.warnings,
-                        method)
+                        method, history_plays_on)
 
 
 def _planted_ground(model: _ModelRows, predicted: np.ndarray, observed_root,

@@ -258,7 +258,8 @@ def test_a_repeating_take_goes_on_with_its_own_cycle():
     observed = speed(history)
     handed = continue_motion(history, predictor, 100)
     plain = continue_motion(history, predictor, 100, long_method="model", self_check=False)
-    assert "own cycle" in handed.method and plain.method == "dgcn-h36m"
+    assert "own cycle" in handed.method and plain.method.split(",")[0] == "dgcn-h36m"
+    assert "cycle" not in plain.method
     assert "check" not in handed.method  # a take that hands over to its cycle is not damped
     late = slice(50, None)  # 2-4 s
     assert speed(CanonicalMotion(handed.motion.root_positions[late],
@@ -266,7 +267,7 @@ def test_a_repeating_take_goes_on_with_its_own_cycle():
     lead = int(HANDOVER_S * 25)  # the model's own rows, before the hand-over
     np.testing.assert_allclose(handed.motion.expmaps[:lead], plain.motion.expmaps[:lead])
     short = continue_motion(history, predictor, lead)  # within the model's lead: the model
-    assert short.method == "dgcn-h36m"
+    assert short.method in ("dgcn-h36m", "dgcn-h36m, planted feet held")
 
 
 def test_a_motionless_take_stays_still_once_the_models_drift_is_removed():
@@ -375,13 +376,11 @@ def test_a_take_that_does_not_repeat_plays_on_from_its_best_match_after_the_mode
     checked = 0
     for cut in range(100, len(rows) - 100, 100):
         history = CanonicalMotion.from_frames(rows_to_absolute(rows[cut - 100 : cut], H36M))
-        # In place: held feet would tie the model's rows to the history played after them.
-        default = continue_motion(history, predictor, 100, root="in_place")
+        default = continue_motion(history, predictor, 100)
         if "own cycle" in default.method:  # this stretch repeats: the 0.4 s hand-over
             continue
         assert "best-matching moment of the take from 1 s" in default.method
-        alone = continue_motion(history, predictor, 100, long_method="model", self_check=False,
-                                root="in_place")
+        alone = continue_motion(history, predictor, 100, long_method="model", self_check=False)
         lead = int(LATE_HANDOVER_S * 25)  # the model's own rows, before the hand-over
         np.testing.assert_allclose(default.motion.expmaps[:lead], alone.motion.expmaps[:lead])
         late = slice(50, None)  # 2-4 s
