@@ -138,15 +138,16 @@ class VIEW3D_PT_motion_continuation(bpy.types.Panel):
             row.operator("motion.apply_continuation", icon="CHECKMARK")
             row.operator("motion.discard_continuation", icon="X")
             _variation_buttons(layout, obj, state)
+            shown = session.shown_result(obj)
             box = layout.box()
-            box.label(text=f"{state['method']} from frame {state['cut_frame']}")
-            errors = list(state.get("error_mm", []))
+            box.label(text=f"{shown['method']} from frame {state['cut_frame']}")
+            errors = list(shown.get("error_mm", []))
             if errors:
-                scene_errors = list(state.get("error_scene", []))
+                scene_errors = list(shown.get("error_scene", []))
                 mean_scene = sum(scene_errors) / len(scene_errors)
                 box.label(text=f"Mean error {sum(errors) / len(errors):.0f} mm "
                                f"({mean_scene:.3f} units)")
-                seconds = state["error_seconds"][-1]
+                seconds = shown["error_seconds"][-1]
                 box.label(text=f"At the end: {errors[-1]:.0f} mm after {seconds:.2f} s")
             else:
                 box.label(text="No truth after the cut to compare with")

@@ -417,6 +417,16 @@ def playing_variation(obj: bpy.types.Object) -> int:
     return names.index(action.name) + 1 if action is not None and action.name in names else 0
 
 
+def shown_result(obj: bpy.types.Object) -> dict:
+    """What the panel reports of the result: the variation playing now (its action,
+    method and errors), however it came to play (Show, or assigned by hand); the
+    result state's own where none of them plays."""
+    state = obj[RESULT]
+    number = playing_variation(obj)
+    variations = state.get("variations", [])
+    return variations[number - 1].to_dict() if number and variations else state.to_dict()
+
+
 def apply_continuation(obj: bpy.types.Object) -> bpy.types.Action:
     """Write the playing variation's keys after the cut into the original action, assign
     it, and remove every variation and the ghost."""

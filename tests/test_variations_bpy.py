@@ -1,6 +1,8 @@
 """Variations in the add-on on the real bpy module: one action each, switching which one
 plays, Apply keeping it, Discard and re-running removing them all."""
 
+import types
+
 import numpy as np
 import pytest
 
@@ -8,7 +10,7 @@ bpy = pytest.importorskip("bpy")
 
 from action_keys import snapshot  # noqa: E402
 
-from blender_addon import session  # noqa: E402
+from blender_addon import panels, session  # noqa: E402
 from blender_addon.ghost import ghost_of  # noqa: E402
 from motion_core.root_motion import rows_to_absolute  # noqa: E402
 from motion_core.sample_takes import walk_cycle  # noqa: E402
@@ -32,6 +34,37 @@ def walker(addon_scene):
     obj.select_set(True)
     addon_scene.frame_set(CUT)
     return obj
+
+
+class _Recorder:
+    """Stands in for a panel's layout: keeps the labels, ignores the rest."""
+
+    def __init__(self, labels):
+        self.labels, self.enabled = labels, True
+
+    def label(self, text="", icon="NONE"):
+        self.labels.append(text)
+
+    def operator(self, *args, **kwargs):
+        return types.SimpleNamespace()
+
+    def prop(self, *args, **kwargs):
+        pass
+
+    def row(self, align=False):
+        return self
+
+    box = column = row
+
+
+def panel_labels(scene) -> list[str]:
+    """The labels the add-on's main panel draws now."""
+    labels = []
+    active = bpy.context.view_layer.objects.active
+    context = types.SimpleNamespace(scene=scene, active_object=active)
+    panels.VIEW3D_PT_motion_continuation.draw(types.SimpleNamespace(layout=_Recorder(labels)),
+                                              context)
+    return labels
 
 
 def keys_of(action, obj):
@@ -76,6 +109,13 @@ def test_show_variation_plays_another_and_apply_keeps_it(addon_scene, walker):
     assert state["method"] == state["variations"][1]["method"] != state["variations"][0]["method"]
     with pytest.raises(session.ContinuationError, match="variations 1 to 3, not 4"):
         session.show_variation(walker, 4)
+    # Assigned by hand (the action editor), the third plays: the panel reports the third.
+    walker.animation_data.action = bpy.data.actions[NAMES[2]]
+    shown = session.shown_result(walker)
+    assert shown["method"] == state["variations"][2]["method"] != state["method"]
+    assert list(shown["error_mm"]) == list(state["variations"][2]["error_mm"])
+    assert f"{shown['method']} from frame {CUT}" in panel_labels(addon_scene)
+    session.show_variation(walker, 2)
     expected = {c: keys for c, keys in snapshot(second, walker).items()}
     assert bpy.ops.motion.apply_continuation() == {"FINISHED"}
     assert walker.animation_data.action == original and continued_actions() == []
