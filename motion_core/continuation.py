@@ -741,9 +741,10 @@ def _continuation(
     # In place, a walk's feet cannot stay where they stepped; a baseline stays itself.
     if root == "continue" and model.predictor.trained:
         before = model.continuous[-rows_for(FLOOR_SECONDS, rate_hz) - 1 : -1]  # the floor
-        locked = lock_planted_feet(np.concatenate([before, motion.frames]), skeleton,
+        frames = motion.frames
+        locked = lock_planted_feet(np.concatenate([before, frames]), skeleton,
                                    FOOT_LOCK_MM, rate_hz, len(before) + 1, model.held)
-        if not np.array_equal(locked[len(before):], motion.frames):
+        if not np.array_equal(locked[len(before):], frames):
             motion = CanonicalMotion.from_frames(locked[len(before):])
             method += ", planted feet held"
     held_names = tuple(skeleton.joint_names[j] for j in model.held)

@@ -145,7 +145,7 @@ def test_a_toe_stays_while_its_heel_lifts_and_lets_go_where_the_foot_cannot_reac
     # The ankle rises and moves on over a toe that should stay: the free foot pitches
     # only half as far as it should, so its toe slides forward and up.
     skeleton, rows = _gliding_stance("h36m", frames=40, speed_mm_s=0.0)
-    toe, ankle, foot = (skeleton.index(n) for n in ("LeftToeBase", "LeftFoot", "LeftFoot"))
+    toe, ankle = skeleton.index("LeftToeBase"), skeleton.index("LeftFoot")
     length = np.linalg.norm(skeleton.offsets_mm[toe])
     start = forward_kinematics(rows[:1], skeleton)[0]
     pitch = np.linspace(0, 0.5, 40)  # the foot about the toe, radians
@@ -153,7 +153,7 @@ def test_a_toe_stays_while_its_heel_lifts_and_lets_go_where_the_foot_cannot_reac
         [0 * pitch, np.sin(pitch), -np.cos(pitch)], -1) - start[ankle]
     rows[:, 0:3] += ankle_path  # the whole body carried with the ankle
     leg_pitch = forward_kinematics(rows, skeleton)
-    rows[:, 3 + 3 * foot] = 0.5 * pitch  # half the pitch the toe needs: it slides
+    rows[:, 3 + 3 * ankle] = 0.5 * pitch  # half the pitch the toe needs: it slides
     before = forward_kinematics(rows, skeleton)
     after = forward_kinematics(lock_planted_feet(rows, skeleton, 20.0, RATE), skeleton)
     np.testing.assert_allclose(leg_pitch[:, ankle], before[:, ankle])
