@@ -47,6 +47,7 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -116,13 +117,28 @@ LONG_METHODS = {
 LATE_HANDOVER_S = 1.0
 # The check on the take (check_on_take): the model's continuation made at earlier
 # moments of the history, a quarter of a second apart, each compared with the second
-# of the take that followed. The trust is reached over RAMP_SECONDS: the model's first
-# moments, where it is surest, are kept.
+# of the take that followed. The trust is reached over a ramp the check picks too: the
+# model's first moments, where it is surest, are kept, for longer where it does well.
+# Picking the ramp (against 1 s always), on the real-take corpus (benchmarks/real_takes.py,
+# dgcn, 1 s): a wave 1.33 / 1.06 -> 1.05 / 1.02 of holding's error at 400 ms / 1 s, the
+# mean 0.83 / 0.82 -> 0.82 / 0.81; on H3.6M's test takes, the model's own data, 36.5 ->
+# 37.0 mm at 0-400 ms and 71.2 -> 71.5 at 0-1 s (benchmarks/long_horizon.py, 1 s).
 CHECK_SECONDS = 1.0
 CHECK_MOMENTS = 8
 CHECK_STRIDE_SECONDS = 0.25
 TRUST_LEVELS = np.linspace(0.0, 1.0, 5)
-RAMP_SECONDS = 1.0
+RAMP_CHOICES_SECONDS = (0.25, 0.5, 1.0)
+
+
+class Trust(NamedTuple):
+    """How far the model is trusted (``level``: 1 the prediction, 0 the pose held) and
+    how soon after the seam that is reached (``ramp_seconds``)."""
+
+    level: float
+    ramp_seconds: float
+
+
+FULL_TRUST = Trust(1.0, RAMP_CHOICES_SECONDS[-1])
 
 
 class ContinuationError(ValueError):
@@ -590,11 +606,11 @@ def _predicted_rows(predictor, histories, last_rows, held, horizon, remove_drift
     return predicted
 
 
-def trust_ramp(trust: float, rows: int, rate_hz: float) -> np.ndarray:
+def trust_ramp(trust: Trust, rows: int, rate_hz: float) -> np.ndarray:
     """Per predicted row, how far it is taken from the pose (:func:`toward_pose`): all
-    of the model at the seam, ``trust`` from :data:`RAMP_SECONDS` on. -> (rows,)"""
-    ramp = np.minimum(1.0, np.arange(1, rows + 1) / (RAMP_SECONDS * rate_hz))
-    return 1.0 - (1.0 - trust) * ramp
+    of the model at the seam, ``trust.level`` from ``trust.ramp_seconds`` on. -> (rows,)"""
+    ramp = np.minimum(1.0, np.arange(1, rows + 1) / (trust.ramp_seconds * rate_hz))
+    return 1.0 - (1.0 - trust.level) * ramp
 
 
 def toward_pose(predicted: np.ndarray, pose: np.ndarray, trust) -> np.ndarray:
@@ -611,19 +627,21 @@ def toward_pose(predicted: np.ndarray, pose: np.ndarray, trust) -> np.ndarray:
     return out
 
 
-def check_on_take(model: _ModelRows, horizon: int, rate_hz: float, blend_rows: int) -> float:
+def check_on_take(model: _ModelRows, horizon: int, rate_hz: float, blend_rows: int) -> Trust:
     """How far to trust the model on this take, judged on the take itself: the model
     continues up to :data:`CHECK_MOMENTS` earlier moments of the history, a
     :data:`CHECK_STRIDE_SECONDS` apart, each followed by :data:`CHECK_SECONDS` of known
     motion (or the horizon where shorter), seam blended as the continuation's is; of
-    :data:`TRUST_LEVELS`, the one whose continuations, each taken that far from the
-    pose at its moment (:func:`trust_ramp`), come closest to what the take did is
-    kept. 1 where the history is too short to check.
+    :data:`TRUST_LEVELS` reached over each of :data:`RAMP_CHOICES_SECONDS`, the one whose
+    continuations, each taken that far from the pose at its moment (:func:`trust_ramp`),
+    come closest to what the take did is kept. :data:`FULL_TRUST` where the history is
+    too short to check.
 
     Measured (benchmarks/real_takes.py, benchmarks/long_horizon.py): on the real-take
     corpus the takes the model continues on its own come closer to holding or better
-    (a wave 1.12 -> 1.06 of holding's error at 1 s, a CMU walk 1.00 -> 0.98); on
-    H3.6M's test takes, the model's own data, it costs 0.1-0.6 mm to 1 s. Where the
+    (against no check: 13 -> 14 of 17 beat holding at 1 s, the worst 1.22 -> 1.09, a
+    wave 1.11 -> 1.02, a CMU walk 1.00 -> 0.98); on H3.6M's test takes, the model's own
+    data, it costs 0.7 mm at 0-400 ms and 1.0 mm at 0-1 s. Where the
     take's history plays on after the model's lead nothing is checked: damping a
     cycle was better by MPJPE there but kept a third less of the motion alive at
     2-4 s."""
@@ -633,7 +651,7 @@ def check_on_take(model: _ModelRows, horizon: int, rate_hz: float, blend_rows: i
     ends = [end for end in len(rows) - 1 - length - stride * np.arange(CHECK_MOMENTS)
             if end >= predictor.min_history - 1]
     if not ends:
-        return 1.0
+        return FULL_TRUST
     first = predictor.min_history
     windows = np.stack([model.model_rows[end - first + 1 : end + 1] for end in ends])
     predicted = run_steps(
@@ -641,13 +659,15 @@ def check_on_take(model: _ModelRows, horizon: int, rate_hz: float, blend_rows: i
     )
     blended = np.stack([blend_seam(rows[: end + 1], ahead, blend_rows)
                         for end, ahead in zip(ends, predicted, strict=True)])
+    choices = [FULL_TRUST] + [Trust(level, ramp) for level in TRUST_LEVELS[:-1]
+                              for ramp in RAMP_CHOICES_SECONDS]
     candidates = np.stack([toward_pose(blended, rows[ends], trust_ramp(t, length, rate_hz))
-                           for t in TRUST_LEVELS])
+                           for t in choices])
     truth = np.stack([rows[end + 1 : end + 1 + length] for end in ends])
     positions, truth = (forward_kinematics(r, model.skeleton, zero_root=True)
                         for r in (candidates, truth))
-    error = np.linalg.norm(positions - truth, axis=-1).mean(axis=(1, 2, 3))  # per level
-    return float(TRUST_LEVELS[np.argmin(error)])
+    error = np.linalg.norm(positions - truth, axis=-1).mean(axis=(1, 2, 3))  # per choice
+    return choices[int(np.argmin(error))]
 
 
 def _default_rows(
@@ -667,11 +687,11 @@ def _default_rows(
 
 
 def _trust(model: _ModelRows, check: bool, horizon: int, rate_hz: float,
-           blend_rows: int) -> float:
+           blend_rows: int) -> Trust:
     """:func:`check_on_take` where asked for and the predictor learned (a baseline
-    stays itself); else 1."""
+    stays itself); else :data:`FULL_TRUST`."""
     if not (check and model.predictor.trained):
-        return 1.0
+        return FULL_TRUST
     return check_on_take(model, horizon, rate_hz, blend_rows)
 
 
@@ -705,7 +725,7 @@ def _played_on(lead: float) -> str:
 
 def _continuation(
     model: _ModelRows, predicted: np.ndarray, method: str, blend_rows: int, root: str,
-    rate_hz: float, trust: float = 1.0, history_plays_on: bool = False,
+    rate_hz: float, trust: Trust = FULL_TRUST, history_plays_on: bool = False,
 ) -> Continuation:
     """Predicted rows (H, W) -> the Continuation: the seam blended, taken ``trust`` of the
     way from the pose at the cut, the root continued (travelling on the planted feet,
@@ -715,9 +735,9 @@ def _continuation(
     history, rows, skeleton = model.history, model.rows, model.skeleton
     horizon = len(predicted)
     predicted = blend_seam(rows, predicted, blend_rows)
-    if trust < 1.0:
+    if trust.level < 1.0:
         predicted = toward_pose(predicted, rows[-1], trust_ramp(trust, horizon, rate_hz))
-        method += (f", {trust:.0%} of the way from the pose after {RAMP_SECONDS:g} s "
+        method += (f", {trust.level:.0%} of the way from the pose after {trust.ramp_seconds:g} s "
                    "(a check on the take)")
     observed_root = _global_root(history)
     predicted_root = None

@@ -8,10 +8,11 @@ from motion_core.continuation import (
     FEET,
     HOLD_Z,
     LATE_HANDOVER_S,
-    RAMP_SECONDS,
+    RAMP_CHOICES_SECONDS,
     TURN_FADE_SECONDS,
     ContinuationError,
     ContinuationSettings,
+    Trust,
     blend_seam,
     continue_motion,
     continue_root,
@@ -310,10 +311,12 @@ def test_toward_pose_follows_the_shortest_arc_like_scipys_slerp():
             assert angle < 1e-7
 
 
-def test_the_trust_is_reached_over_the_ramp_after_the_seam():
-    weights = trust_ramp(0.25, 50, 25.0)
-    ramp_rows = int(RAMP_SECONDS * 25)
-    assert weights[0] > 0.95 and np.all(np.diff(weights[:ramp_rows]) < 0)
+@pytest.mark.parametrize("ramp_seconds", RAMP_CHOICES_SECONDS)
+def test_the_trust_is_reached_over_the_ramp_after_the_seam(ramp_seconds):
+    weights = trust_ramp(Trust(0.25, ramp_seconds), 50, 25.0)
+    ramp_rows = int(np.ceil(ramp_seconds * 25))  # the row that reaches the trust
+    np.testing.assert_allclose(weights[0], 1.0 - 0.75 / (ramp_seconds * 25))  # near the model
+    assert np.all(np.diff(weights[:ramp_rows]) < 0)
     np.testing.assert_allclose(weights[ramp_rows - 1 :], 0.25)
 
 
@@ -333,8 +336,9 @@ def test_a_model_that_loses_to_holding_on_the_take_is_damped_towards_the_pose():
     alone = dict(remove_drift=False, long_method="model", root="in_place")
     checked = continue_motion(still, predictor, 50, **alone)
     unchecked = continue_motion(still, predictor, 50, self_check=False, **alone)
-    after_ramp = slice(int(RAMP_SECONDS * 25) + 1, None)
-    assert "0% of the way from the pose" in checked.method
+    # Holding is exact from the first moment, so the check also picks the quickest ramp.
+    after_ramp = slice(int(RAMP_CHOICES_SECONDS[0] * 25) + 1, None)
+    assert f"0% of the way from the pose after {RAMP_CHOICES_SECONDS[0]:g} s" in checked.method
     assert moved(checked, after_ramp) < 1e-6 < 0.05 < moved(unchecked, after_ramp)
     assert "check" not in unchecked.method
     baseline = continue_motion(still, runtime.load("constant-velocity"), 50)
