@@ -31,7 +31,11 @@ where the observed history is periodic; and what the add-on's core call
 (``continuation.continue_motion``: drift removed, the take's own history played
 on after the model's lead, the check on the take where the model goes on alone,
 the seam, the root on the planted feet) makes of the window, with and without
-its check on the take. Writes ``long_horizon_<dataset>.md``,
+its check on the take. And, per model, a bound rather than a predictor: the
+model's lead handed over to whichever of the take's four distinct matches (the
+default's and the variations') comes closest to the truth, chosen with the truth,
+which says how well any choice of what to play on from the take's own history
+could do. Writes ``long_horizon_<dataset>.md``,
 ``.json`` and, where matplotlib is installed, ``.png``.
 """
 
@@ -48,23 +52,26 @@ import numpy as np
 
 from motion_core import datasets, runtime
 from motion_core.baselines import zero_velocity
-from motion_core.continuation import continue_motion
+from motion_core.continuation import LATE_HANDOVER_S, continue_motion
 from motion_core.history_match import (
     HANDOVER_BLEND_S,
     HANDOVER_S,
     OBSERVED_MIN_CYCLES,
     PERIOD_MIN_RMS_MM,
     hand_over,
+    hand_over_after,
     history_match,
     is_periodic,
     min_history_rows,
 )
 from motion_core.kinematics import forward_kinematics
+from motion_core.model_card import BEST_MATCH_BOUND, BOUND_MATCHES
 from motion_core.periodicity import dominant_period, foot_sliding, joint_speed
 from motion_core.protocol import copy_duplicate_joints
 from motion_core.retarget import CanonicalMotion
 from motion_core.root_motion import absolute_to_rows, rows_to_absolute, rows_to_trajectory
 from motion_core.skeleton import get_skeleton
+from motion_core.variations import continue_from_lag, distinct_lags
 
 DEFAULT_MODELS = ("dgcn-h36m", "cha-h36m", "dgcn-cmu", "cha-cmu")
 DEFAULT_WINDOWS = "0-1,1-2,2-4,4-10"
@@ -233,8 +240,32 @@ def addon_path(observed, horizon, model, skeleton, rate, **options):
     return np.stack(out)
 
 
-def predict_all(observed, horizon, models, skeleton, rate):
-    """Every predictor's (N, H, W) rows for one take's observed windows."""
+def best_match_with_truth(windows, predicted, skeleton, rate):
+    """A bound on continuing a take from its own history, not a predictor: per window, the
+    model's prediction ``predicted`` (N, H, W) for the add-on's lead (0.4 s where the
+    history repeats, else 1 s) handed over to whichever of the take's
+    :data:`BOUND_MATCHES` distinct matches (``variations.distinct_lags``: the default's own
+    and the variations') plays closest to the truth over the horizon. -> (N, H, W)."""
+    horizon = predicted.shape[1]
+    truth = forward_kinematics(windows.future, skeleton, zero_root=True)
+    out = []
+    for observed, rows, real, count in zip(windows.observed, predicted, truth,
+                                           windows.truth_rows, strict=True):
+        lead = HANDOVER_S if is_periodic(observed, rate) else LATE_HANDOVER_S
+        candidates = np.stack([
+            hand_over_after(rows, continue_from_lag(observed, horizon, rate, lag), lead, rate)
+            for lag in distinct_lags(observed, rate, BOUND_MATCHES)
+        ])
+        played = forward_kinematics(candidates[:, :count], skeleton, zero_root=True)
+        error = np.linalg.norm(played - real[:count], axis=-1).mean((-2, -1))
+        out.append(candidates[np.argmin(error)])
+    return np.stack(out)
+
+
+def predict_all(windows, horizon, models, skeleton, rate):
+    """Every predictor's (N, H, W) rows for one take's windows (the truth is read by the
+    bound only)."""
+    observed = windows.observed
     history = history_match(observed, horizon, rate)
     predictions = {"zero-velocity": zero_velocity(observed, horizon), "history match": history}
     periodic = observed_is_periodic(observed, rate)
@@ -253,6 +284,9 @@ def predict_all(observed, horizon, models, skeleton, rate):
         )
         predictions[f"{name}: the add-on, no check"] = addon_path(
             observed, horizon, model, skeleton, rate, self_check=False
+        )
+        predictions[BEST_MATCH_BOUND.format(name, BOUND_MATCHES)] = best_match_with_truth(
+            windows, predicted, skeleton, rate
         )
     return predictions
 
@@ -467,7 +501,7 @@ def run_dataset(dataset, model_names, args, spans, data_root):
         if windows is None:
             too_short.append(f"{take} ({len(rows)} rows: too short for a window)")
             continue
-        predictions = predict_all(windows.observed, horizon_rows, models, skeleton, rate)
+        predictions = predict_all(windows, horizon_rows, models, skeleton, rate)
         score_take(windows, predictions, skeleton, rate, scores)
         print(f"  {take}: {len(windows.observed)} windows, {time.perf_counter() - start:.0f} s")
     summaries = {name: summarise(s, rate, spans) for name, s in scores.items()}

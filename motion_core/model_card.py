@@ -150,6 +150,10 @@ def ablation_section(
 
 
 DEFAULT_CONTINUATION = "{}: the add-on's default"  # how long_horizon.py names the add-on's path
+# long_horizon.py's bound on playing the take's own history on (not a predictor): the
+# model's lead, then whichever of the take's distinct matches comes closest to the truth.
+BOUND_MATCHES = 4  # as many as the variations benchmark offers
+BEST_MATCH_BOUND = "{} → the best of the take's {} matches, chosen with the truth (a bound)"
 LONG_HORIZON_DATA = {"h36m": "H3.6M S5, every action with a file", "cmu": "CMU's test trials"}
 CRITERIA_WINDOW = [2.0, 4.0]  # issue 14 judges long continuations 2-4 s after the cut
 MAX_ERROR_OVER_ZERO = 0.85  # MPJPE at most this fraction of zero-velocity's
@@ -209,6 +213,9 @@ def long_horizon_section(weights, results: dict, source: Path) -> list[str]:
         "the add-on's default": predictors[default],
         "zero-velocity": zero,
     }
+    bound = predictors.get(BEST_MATCH_BOUND.format(name, BOUND_MATCHES))
+    if bound is not None:
+        rows[f"the best of the take's {BOUND_MATCHES} matches, chosen with the truth"] = bound
     header = (
         [f"MPJPE {label} (mm)" for label in labels]
         + [f"speed / truth {label}" for label in labels]
@@ -247,9 +254,22 @@ def long_horizon_section(weights, results: dict, source: Path) -> list[str]:
         f"the truth's ({MAX_SLIDING_OVER_TRUTH * predictors[name]['sliding'][1]:.0f} mm/s; the "
         f"benchmark measures sliding over 0-4 s). This model "
         f"{_criteria_met(predictors[name], zero, window)}; the add-on's default "
-        f"{_criteria_met(predictors[default], zero, window)}.",
+        f"{_criteria_met(predictors[default], zero, window)}."
+        + ("" if bound is None else _bound_sentence(bound, zero, window)),
         "",
     ]
+
+
+def _bound_sentence(bound: dict, zero: dict, window: int) -> str:
+    """What the bound says about the MPJPE criterion, as a sentence to follow the verdicts."""
+    error, zero_error = bound["mpjpe"][window], zero["mpjpe"][window]
+    if error is None:
+        return ""
+    verdict = "meets" if error <= MAX_ERROR_OVER_ZERO * zero_error else "misses"
+    return (f" Even the best of the take's {BOUND_MATCHES} matches after the model's lead, "
+            f"chosen with the truth, is {error:.1f} mm ({error / zero_error:.2f} x "
+            f"zero-velocity's): the best choice of what to play on from the take's own "
+            f"history {verdict} the MPJPE criterion.")
 
 
 def long_horizon_from(weights, path: Path) -> list[str]:

@@ -37,6 +37,8 @@ def test_long_horizon_section_shows_the_benchmarks_numbers(name):
         "this model": name,
         "the add-on's default": f"{name}: the add-on's default",
         "zero-velocity": "zero-velocity",
+        "the best of the take's 4 matches, chosen with the truth":
+            f"{name} → the best of the take's 4 matches, chosen with the truth (a bound)",
     }
     for label, predictor in rows.items():
         scores = results["predictors"][predictor]
@@ -54,6 +56,8 @@ def test_long_horizon_section_shows_the_benchmarks_numbers(name):
     zero = results["predictors"]["zero-velocity"]
     assert f"({0.85 * zero['mpjpe'][2]:.1f} mm)" in criteria
     assert f"({1.5 * results['predictors'][name]['sliding'][1]:.0f} mm/s;" in criteria
+    bound = results["predictors"][rows["the best of the take's 4 matches, chosen with the truth"]]
+    assert f"chosen with the truth, is {bound['mpjpe'][2]:.1f} mm" in criteria
 
 
 def test_the_criteria_verdicts_follow_the_numbers():
@@ -74,6 +78,16 @@ def test_the_criteria_verdicts_follow_the_numbers():
     text = model_card.long_horizon_section(weights, misses, Path("r.json"))[-2]
     assert "This model meets 0 of 3 (MPJPE" in text
     assert "speed –: no" in text
+    bound = "dgcn-h36m → the best of the take's 4 matches, chosen with the truth (a bound)"
+    zero = results["predictors"]["zero-velocity"]["mpjpe"][2]
+    for fraction, verdict in ((0.84, "meets"), (0.86, "misses")):
+        misses["predictors"][bound]["mpjpe"][2] = fraction * zero
+        text = model_card.long_horizon_section(weights, misses, Path("r.json"))[-2]
+        assert f"({fraction:.2f} x zero-velocity's): the best choice" in text
+        assert f"own history {verdict} the MPJPE criterion" in text
+    del misses["predictors"][bound]  # results from before the bound: no sentence
+    assert "chosen with the truth" not in model_card.long_horizon_section(
+        weights, misses, Path("r.json"))[-2]
 
 
 def test_long_horizon_results_of_another_data_set_or_model_are_refused():
