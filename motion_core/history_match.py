@@ -27,6 +27,8 @@ second can lead into a history-matched continuation.
 
 from __future__ import annotations
 
+import operator
+
 import numpy as np
 
 from motion_core.kinematics import forward_kinematics
@@ -87,11 +89,13 @@ def continue_history(
     match_s: float = MATCH_S,
     min_loop_s: float = MIN_LOOP_S,
     blend_s: float = BLEND_S,
+    lag: int | None = None,
 ) -> np.ndarray:
     """Continue one take's rows with its own history. (T, W) -> (horizon, W).
 
     ``rate_hz`` is the rows' real rate (:data:`motion_core.datasets.ROW_RATE_HZ`),
-    which turns the durations into rows.
+    which turns the durations into rows. ``lag`` plays on from a match already found
+    (rows back, as :func:`match_lag` gives it) instead of the best one.
     """
     observed = np.asarray(observed, dtype=np.float64)
     if observed.ndim != 2:
@@ -106,8 +110,13 @@ def continue_history(
     if horizon < 1:
         raise ValueError(f"horizon must be at least one row, got {horizon}")
     frames = len(observed)
-    poses = forward_kinematics(observed, skeleton, zero_root=True)  # (T, J, 3)
-    lag, _ = match_lag(poses, rows_for(match_s, rate_hz), rows_for(min_loop_s, rate_hz))
+    match_rows, min_lag = rows_for(match_s, rate_hz), rows_for(min_loop_s, rate_hz)
+    if lag is None:
+        poses = forward_kinematics(observed, skeleton, zero_root=True)  # (T, J, 3)
+        lag, _ = match_lag(poses, match_rows, min_lag)
+    elif not min_lag <= (lag := operator.index(lag)) <= frames - match_rows:
+        raise ValueError(f"a lag of {lag} rows is outside the {min_lag}..{frames - match_rows} "
+                         f"rows that {frames} rows of history can match")
     into_loop = np.arange(horizon) % lag
     source = frames - lag + into_loop  # the history row each output row plays
     matched = frames - 1 - lag  # the history row the cut matched

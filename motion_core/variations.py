@@ -71,11 +71,8 @@ def distinct_lags(observed: np.ndarray, rate_hz: float, count: int) -> list[int]
 
 def continue_from_lag(observed: np.ndarray, horizon: int, rate_hz: float, lag: int) -> np.ndarray:
     """The take's own continuation played on from the stretch ``lag`` rows back
-    (:func:`history_match.continue_history` held to that lag: the history cut to the
-    rows it reaches back to). (T, W) -> (horizon, W)."""
-    match_rows = rows_for(MATCH_S, rate_hz)
-    return continue_history(observed[-(lag + match_rows):], horizon, rate_hz,
-                            min_loop_s=lag / rate_hz)
+    (:func:`history_match.continue_history` held to that lag). (T, W) -> (horizon, W)."""
+    return continue_history(observed, horizon, rate_hz, lag=lag)
 
 
 def hand_over_to_lag(

@@ -120,6 +120,17 @@ def test_match_lag_finds_the_repeat_and_refuses_a_short_history():
         continue_history(walking_rows("h36m", 21), 10, RATE)
 
 
+def test_a_given_lag_plays_on_from_there_and_must_fit_the_history():
+    rows = walking_rows("h36m", 60)
+    # Not the best match (the cycle is 28 rows): past the seam's blend (0.5 s, 12 rows)
+    # the rows played are the history's from 40 rows back, exactly.
+    played = continue_history(rows, 30, RATE, lag=40)
+    np.testing.assert_array_equal(played[12:, 6:], rows[20 + 12 : 20 + 30, 6:])
+    for lag in (11, 51):  # shorter than the shortest loop (12 rows), past the earliest match
+        with pytest.raises(ValueError, match=f"lag of {lag} rows is outside the 12..50"):
+            continue_history(rows, 10, RATE, lag=lag)
+
+
 def test_history_match_batches_takes():
     batch = np.stack([walking_rows("h36m", 50, seed) for seed in (1, 2)])
     out = history_match(batch[None], 30, RATE)
