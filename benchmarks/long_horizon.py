@@ -33,10 +33,10 @@ on after the model's lead, the check on the take where the model goes on alone,
 the seam, the root on the planted feet) makes of the window, with and without
 its check on the take. And, per model, a bound rather than a predictor: the
 model's lead handed over to whichever of the take's four distinct matches (the
-default's and the variations') comes closest to the truth, chosen with the truth,
-which says how well any choice of what to play on from the take's own history
-could do. Writes ``long_horizon_<dataset>.md``,
-``.json`` and, where matplotlib is installed, ``.png``.
+default's and the variations') comes closest to the truth over the horizon,
+chosen with the truth, which says how well a better choice among them could do.
+Writes ``long_horizon_<dataset>.md``, ``.json`` and, where matplotlib is installed,
+``.png``.
 """
 
 from __future__ import annotations

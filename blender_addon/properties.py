@@ -57,7 +57,8 @@ class MotionSettings(bpy.types.PropertyGroup):
     self_check: bpy.props.BoolProperty(
         name="Check on the take", default=True,
         description="Before predicting, let the model continue a few earlier moments of "
-        "the take and trust its prediction only as far as it beat holding the pose there",
+        "the take and trust its prediction only as far, and settle there only as soon, as it "
+        "beat holding the pose there",
     )
     variations: bpy.props.IntProperty(
         name="Variations", default=1, min=1, max=MAX_VARIATIONS,

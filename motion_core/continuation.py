@@ -673,7 +673,7 @@ def check_on_take(model: _ModelRows, horizon: int, rate_hz: float, blend_rows: i
 def _default_rows(
     model: _ModelRows, horizon: int, rate_hz: float, long_method: str, self_check: bool,
     blend_rows: int,
-) -> tuple[np.ndarray, str, float, bool]:
+) -> tuple[np.ndarray, str, Trust, bool]:
     """The default continuation's rows before the seam: the model's, the take's history
     played on after its lead as ``long_method`` says, else the model checked on the
     take. -> (rows (H, W), method in words, trust, whether the history plays on)."""
@@ -727,8 +727,9 @@ def _continuation(
     model: _ModelRows, predicted: np.ndarray, method: str, blend_rows: int, root: str,
     rate_hz: float, trust: Trust = FULL_TRUST, history_plays_on: bool = False,
 ) -> Continuation:
-    """Predicted rows (H, W) -> the Continuation: the seam blended, taken ``trust`` of the
-    way from the pose at the cut, the root continued (travelling on the planted feet,
+    """Predicted rows (H, W) -> the Continuation: the seam blended, taken ``trust.level``
+    of the way from the pose at the cut (reached over ``trust.ramp_seconds``), the root
+    continued (travelling on the planted feet,
     :func:`travel_on_planted_feet`)."""
     if root not in ROOT_MODES:
         raise ValueError(f"root motion must be one of {ROOT_MODES}, not {root!r}")

@@ -266,10 +266,9 @@ def _bound_sentence(bound: dict, zero: dict, window: int) -> str:
     if error is None:
         return ""
     verdict = "meets" if error <= MAX_ERROR_OVER_ZERO * zero_error else "misses"
-    return (f" Even the best of the take's {BOUND_MATCHES} matches after the model's lead, "
-            f"chosen with the truth, is {error:.1f} mm ({error / zero_error:.2f} x "
-            f"zero-velocity's): the best choice of what to play on from the take's own "
-            f"history {verdict} the MPJPE criterion.")
+    return (f" Even the best of the take's {BOUND_MATCHES} distinct matches after the model's "
+            f"lead, chosen with the truth, is {error:.1f} mm ({error / zero_error:.2f} x "
+            f"zero-velocity's): the best choice among them {verdict} the MPJPE criterion.")
 
 
 def long_horizon_from(weights, path: Path) -> list[str]:

@@ -338,7 +338,7 @@ def test_a_model_that_loses_to_holding_on_the_take_is_damped_towards_the_pose():
     unchecked = continue_motion(still, predictor, 50, self_check=False, **alone)
     # Holding is exact from the first moment, so the check also picks the quickest ramp.
     after_ramp = slice(int(RAMP_CHOICES_SECONDS[0] * 25) + 1, None)
-    assert f"0% of the way from the pose after {RAMP_CHOICES_SECONDS[0]:g} s" in checked.method
+    assert f", 0% of the way from the pose after {RAMP_CHOICES_SECONDS[0]:g} s" in checked.method
     assert moved(checked, after_ramp) < 1e-6 < 0.05 < moved(unchecked, after_ramp)
     assert "check" not in unchecked.method
     baseline = continue_motion(still, runtime.load("constant-velocity"), 50)

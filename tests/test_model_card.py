@@ -84,7 +84,7 @@ def test_the_criteria_verdicts_follow_the_numbers():
         misses["predictors"][bound]["mpjpe"][2] = fraction * zero
         text = model_card.long_horizon_section(weights, misses, Path("r.json"))[-2]
         assert f"({fraction:.2f} x zero-velocity's): the best choice" in text
-        assert f"own history {verdict} the MPJPE criterion" in text
+        assert f"among them {verdict} the MPJPE criterion" in text
     del misses["predictors"][bound]  # results from before the bound: no sentence
     assert "chosen with the truth" not in model_card.long_horizon_section(
         weights, misses, Path("r.json"))[-2]
