@@ -616,14 +616,15 @@ def trust_ramp(trust: Trust, rows: int, rate_hz: float) -> np.ndarray:
 def toward_pose(predicted: np.ndarray, pose: np.ndarray, trust) -> np.ndarray:
     """Each joint's predicted rotation taken ``trust`` of the way from ``pose`` along the
     shortest arc (1: the prediction, 0: the pose held); the root's columns unchanged.
-    (..., H, W), (..., W) -> (..., H, W)."""
+    (..., H, W), (..., W), trust broadcast against (..., H) -> (..., H, W) (the leading
+    shape broadcast: several trusts of one prediction in one call)."""
     joints = (pose.shape[-1] - 3) // 3
     held = expmap_to_rotmat(pose[..., 6:].reshape(pose.shape[:-1] + (1, joints - 1, 3)))
     moved = expmap_to_rotmat(predicted[..., 6:].reshape(predicted.shape[:-1] + (joints - 1, 3)))
     step = rotmat_to_expmap(held.swapaxes(-1, -2) @ moved) * np.asarray(trust)[..., None, None]
-    out = predicted.copy()
-    kept = rotmat_to_expmap(held @ expmap_to_rotmat(step))
-    out[..., 6:] = kept.reshape(predicted.shape[:-1] + (-1,))
+    kept = rotmat_to_expmap(held @ expmap_to_rotmat(step))  # (..., H, J - 1, 3)
+    out = np.array(np.broadcast_to(predicted, kept.shape[:-2] + predicted.shape[-1:]))
+    out[..., 6:] = kept.reshape(kept.shape[:-2] + (-1,))
     return out
 
 
@@ -661,8 +662,8 @@ def check_on_take(model: _ModelRows, horizon: int, rate_hz: float, blend_rows: i
                         for end, ahead in zip(ends, predicted, strict=True)])
     choices = [FULL_TRUST] + [Trust(level, ramp) for level in TRUST_LEVELS[:-1]
                               for ramp in RAMP_CHOICES_SECONDS]
-    candidates = np.stack([toward_pose(blended, rows[ends], trust_ramp(t, length, rate_hz))
-                           for t in choices])
+    ramps = np.stack([trust_ramp(t, length, rate_hz) for t in choices])  # (C, length)
+    candidates = toward_pose(blended, rows[ends], ramps[:, None])  # (C, moments, length, W)
     truth = np.stack([rows[end + 1 : end + 1 + length] for end in ends])
     positions, truth = (forward_kinematics(r, model.skeleton, zero_root=True)
                         for r in (candidates, truth))
