@@ -382,11 +382,14 @@ def markdown(dataset, summaries, spans, settings, horizon_s, missing, grouped_by
     first = next(iter(summaries.values()))
     counts = first["frames_with_truth"]
     truth_frames = ", ".join(f"{a} {n}" for a, n in zip(labels, counts, strict=True))
+    # A horizon of SHORT_S has one span for both summaries: it is shown once.
+    beyond_short = horizon_s > SHORT_S
+    speed_keys = [k for k in SPEED_SUMMARIES if beyond_short or k != "speed_ratio_horizon_truth"]
     header = (
         ["predictor"]
         + [f"MPJPE {label}" for label in labels]
         + [f"speed / truth {label}" for label in labels]
-        + [f"speed / truth 0-{SHORT_S:g} s", f"speed / truth {whole}"]
+        + [f"speed / truth 0-{SHORT_S:g} s"] + [f"speed / truth {whole}"] * beyond_short
         + [f"speed / observed {whole}", f"speed / observed {labels[-1]}"]
         + [f"foot sliding 0-{SHORT_S:g} s mm/s (truth)"]
     )
@@ -407,7 +410,7 @@ def markdown(dataset, summaries, spans, settings, horizon_s, missing, grouped_by
             [name]
             + [_number(v) for v in s["mpjpe"]]
             + [_number(v, 2) for v in s["speed_ratio"]]
-            + [_number(s[key], 2) for key in SPEED_SUMMARIES]
+            + [_number(s[key], 2) for key in speed_keys]
             + [f"{_number(prediction_sliding, 0)} ({_number(truth_sliding, 0)})"]
         )
         lines.append("| " + " | ".join(cells) + " |")
@@ -421,17 +424,16 @@ def markdown(dataset, summaries, spans, settings, horizon_s, missing, grouped_by
             f"truth's first {SHORT_S:g} s in {p['truth_found']} "
             f"(median {_number(p['truth_median_s'], 2)} s).",
             "",
-            f"| predictor | periodic 0-{SHORT_S:g} s | period / observed | periodic {whole} "
-            "| period / observed |",
-            "|---|---|---|---|---|",
+            f"| predictor | periodic 0-{SHORT_S:g} s | period / observed"
+            + (f" | periodic {whole} | period / observed |" if beyond_short else " |"),
+            "|---|---|---|" + "---|---|" * beyond_short,
         ]
         for name, q in gait.items():
-            lines.append(
-                f"| {name} | {q['short_found']}/{q['windows']} "
-                f"| {_number(q['short_over_observed'], 2)} "
-                f"| {q['horizon_found']}/{q['windows']} "
-                f"| {_number(q['horizon_over_observed'], 2)} |"
-            )
+            cells = [f"{q['short_found']}/{q['windows']}", _number(q["short_over_observed"], 2)]
+            if beyond_short:
+                cells += [f"{q['horizon_found']}/{q['windows']}",
+                          _number(q["horizon_over_observed"], 2)]
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
     actions = sorted(first["actions_mpjpe"])
     columns = sorted({0, labels.index("2-4 s") if "2-4 s" in labels else len(labels) - 1})
     for column in columns:
