@@ -52,7 +52,7 @@ import numpy as np
 
 from motion_core import datasets, runtime
 from motion_core.baselines import zero_velocity
-from motion_core.continuation import LATE_HANDOVER_S, continue_motion
+from motion_core.continuation import continue_motion, model_lead_seconds
 from motion_core.history_match import (
     HANDOVER_BLEND_S,
     HANDOVER_S,
@@ -251,7 +251,7 @@ def best_match_with_truth(windows, predicted, skeleton, rate):
     out = []
     for observed, rows, real, count in zip(windows.observed, predicted, truth,
                                            windows.truth_rows, strict=True):
-        lead = HANDOVER_S if is_periodic(observed, rate) else LATE_HANDOVER_S
+        lead = model_lead_seconds(observed, rate)
         candidates = np.stack([
             hand_over_after(rows, continue_from_lag(observed, horizon, rate, lag), lead, rate)
             for lag in distinct_lags(observed, rate, BOUND_MATCHES)

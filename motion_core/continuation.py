@@ -708,13 +708,16 @@ def _history_lead(
         return None
     if len(rows) < min_history_rows(rate_hz):
         return None
-    if is_periodic(rows, rate_hz):
-        lead = HANDOVER_S
-    elif long_method == "history":
-        lead = LATE_HANDOVER_S
-    else:
+    lead = model_lead_seconds(rows, rate_hz)
+    if lead == LATE_HANDOVER_S and long_method == "history-if-periodic":
         return None
     return lead if horizon > lead * rate_hz else None
+
+
+def model_lead_seconds(rows: np.ndarray, rate_hz: float) -> float:
+    """How long the model leads before the take's own history plays on: :data:`HANDOVER_S`
+    where the take repeats closely, else :data:`LATE_HANDOVER_S`. (T, W) -> seconds."""
+    return HANDOVER_S if is_periodic(rows, rate_hz) else LATE_HANDOVER_S
 
 
 def _played_on(lead: float) -> str:
