@@ -63,6 +63,7 @@ from motion_core.history_match import (
     rows_for,
 )
 from motion_core.kinematics import forward_kinematics
+from motion_core.mirror import halfway_rows, mirrored_rows
 from motion_core.retarget import CanonicalMotion
 from motion_core.root_motion import absolute_to_rows, heading, rows_to_trajectory, yaw_matrix
 from motion_core.rotations import expmap_make_continuous, expmap_to_rotmat, rotmat_to_expmap
@@ -127,7 +128,13 @@ CHECK_SECONDS = 1.0
 CHECK_MOMENTS = 8
 CHECK_STRIDE_SECONDS = 0.25
 TRUST_LEVELS = np.linspace(0.0, 1.0, 5)
-RAMP_CHOICES_SECONDS = (0.25, 0.5, 1.0)
+RAMP_CHOICES_SECONDS = (0.1, 0.25, 0.5, 1.0)
+# A few earlier moments are a noisy guide to the cut: a choice within this fraction of
+# the best one's error counts as good as it, and of those the one keeping least of the
+# model is taken. With the 0.1 s ramp, on the corpus (with the mirror average): the
+# worst take 1.15 -> 1.08 of holding's error at 1 s, a wave 1.000 -> 0.992; on H3.6M's
+# test takes 36.6 -> 37.5 mm at 0-400 ms, 71.2 -> 72.1 at 0-1 s.
+CHECK_MARGIN = 0.01
 
 
 class Trust(NamedTuple):
@@ -587,16 +594,22 @@ def _predicted_rows(predictor, histories, last_rows, held, horizon, remove_drift
     """The model's continuations of a batch of histories (B, T, W) (the model's rows),
     drift removed and held joints kept at ``last_rows`` (B, W), the take's own pose at
     each cut. Yields the fraction done after each pass; -> (B, H, W)."""
-    # The histories and, for the drift, their last rows held still: one batch, one
-    # chain of passes, so progress and Esc cover both.
+    # The histories, for the drift their last rows held still, and a learned model's
+    # mirror images of both: one batch, one chain of passes, so progress and Esc cover all.
     still = np.repeat(histories[:, -1:], histories.shape[1], 1)
     batch = np.concatenate([histories, still]) if remove_drift else histories
+    skeleton = skeleton_for_width(histories.shape[-1])
+    if predictor.trained:
+        batch = np.concatenate([batch, mirrored_rows(batch, skeleton)])
     try:
         for predicted in predictor.passes(batch, horizon):
             yield predicted.shape[1] / horizon
     except runtime.WeightsError as error:  # a model whose weights predict NaN
         raise ContinuationError(f"cannot use the weights file: {error}") from None
     predicted = np.asarray(predicted, dtype=np.float64)
+    if predictor.trained:  # the two continuations averaged, the mirrored one mirrored back
+        half = len(predicted) // 2
+        predicted = halfway_rows(predicted[:half], mirrored_rows(predicted[half:], skeleton))
     count = len(histories)
     if remove_drift:
         predicted = np.stack([without_drift(predicted[i], predicted[count + i], histories[i, -1])
@@ -633,10 +646,11 @@ def check_on_take(model: _ModelRows, horizon: int, rate_hz: float, blend_rows: i
     continues up to :data:`CHECK_MOMENTS` earlier moments of the history, a
     :data:`CHECK_STRIDE_SECONDS` apart, each followed by :data:`CHECK_SECONDS` of known
     motion (or the horizon where shorter), seam blended as the continuation's is; of
-    :data:`TRUST_LEVELS` reached over each of :data:`RAMP_CHOICES_SECONDS`, the one whose
-    continuations, each taken that far from the pose at its moment (:func:`trust_ramp`),
-    come closest to what the take did is kept. :data:`FULL_TRUST` where the history is
-    too short to check.
+    :data:`TRUST_LEVELS` reached over each of :data:`RAMP_CHOICES_SECONDS`, of the
+    choices whose continuations, each taken that far from the pose at its moment
+    (:func:`trust_ramp`), come within :data:`CHECK_MARGIN` of the closest to what the
+    take did, the one keeping least of the model is kept. :data:`FULL_TRUST` where the
+    history is too short to check.
 
     Measured (benchmarks/real_takes.py, benchmarks/long_horizon.py): on the real-take
     corpus the takes the model continues on its own come closer to holding or better
@@ -668,7 +682,8 @@ def check_on_take(model: _ModelRows, horizon: int, rate_hz: float, blend_rows: i
     positions, truth = (forward_kinematics(r, model.skeleton, zero_root=True)
                         for r in (candidates, truth))
     error = np.linalg.norm(positions - truth, axis=-1).mean(axis=(1, 2, 3))  # per choice
-    return choices[int(np.argmin(error))]
+    good = np.flatnonzero(error <= error.min() * (1.0 + CHECK_MARGIN))
+    return choices[good[np.argmin(ramps[good].mean(-1))]]  # the least of the model
 
 
 def _default_rows(

@@ -1,0 +1,78 @@
+"""A take mirrored left to right, in data-set rows, numpy only.
+
+Mirroring the world through the body's midline (x -> -x in the canonical frame, where
+the character faces +Z) turns every joint's rotation ``R`` into ``M R M`` with
+``M = diag(-1, 1, 1)``; for an exponential map ``(x, y, z)`` that is ``(x, -y, -z)``,
+the rotation of the joint's left-right counterpart in the mirrored take. The root's
+position goes to ``(-x, y, z)``. Both skeletons' joint frames are the world's at rest,
+so this needs no rest pose: only the pairs of joints, found by name.
+
+The add-on continues a take and its mirror image and averages the two, the mirror
+brought back (:func:`halfway_rows`). A model that learned from right-handed people
+continues a left-handed motion as it would the right-handed one. On the real-take
+corpus this measured (see :data:`motion_core.continuation.MIRROR_AVERAGE`).
+"""
+
+from __future__ import annotations
+
+import re
+from functools import cache
+
+import numpy as np
+
+from motion_core.rotations import expmap_to_rotmat, rotmat_to_expmap
+from motion_core.skeleton import Skeleton
+
+_SIDES = {"Left": "Right", "Right": "Left", "L": "R", "R": "L"}
+# "Left"/"Right" anywhere, or a leading L/R before a capital or "_" (LHipJoint, R_Wrist_End)
+_SIDE = re.compile(r"Left|Right|^[LR](?=[A-Z_])")
+
+
+def counterpart_name(name: str) -> str:
+    """The joint name on the other side (itself on the midline): ``LeftArm`` ->
+    ``RightArm``, ``LThumb`` -> ``RThumb``, ``Spine`` -> ``Spine``."""
+    return _SIDE.sub(lambda side: _SIDES[side.group()], name)
+
+
+@cache
+def counterparts(skeleton: Skeleton) -> np.ndarray:
+    """Each joint's left-right counterpart (itself on the midline). -> (J,) int.
+    Raises ValueError for a skeleton whose sides do not pair up by name."""
+    names = skeleton.joint_names
+    try:
+        partners = np.array([names.index(counterpart_name(n)) for n in names])
+    except ValueError as error:
+        raise ValueError(f"the {skeleton.name} skeleton's sides do not pair up: {error}") from None
+    if not np.array_equal(skeleton.parents[partners], np.where(
+            skeleton.parents >= 0, partners[skeleton.parents], -1)):
+        raise ValueError(f"the {skeleton.name} skeleton's left and right chains differ")
+    return partners
+
+
+def mirrored_rows(rows: np.ndarray, skeleton: Skeleton) -> np.ndarray:
+    """The rows of the take mirrored left to right (see the module); mirroring twice
+    gives the rows back. (..., W) -> (..., W)"""
+    rows = np.asarray(rows)
+    out = np.empty_like(rows)
+    out[..., :3] = rows[..., :3] * (-1.0, 1.0, 1.0)
+    expmaps = rows[..., 3:].reshape(rows.shape[:-1] + (skeleton.num_joints, 3))
+    out[..., 3:] = (expmaps[..., counterparts(skeleton), :] * (1.0, -1.0, -1.0)).reshape(
+        rows.shape[:-1] + (-1,)
+    )
+    return out
+
+
+def halfway_rows(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """Rows halfway between two: the root's positions averaged, each rotation the
+    midpoint of the shortest arc between the two. (..., W) x2 -> (..., W)"""
+    shape = first.shape[:-1] + (-1, 3)
+    start = expmap_to_rotmat(first[..., 3:].reshape(shape))
+    half_step = 0.5 * rotmat_to_expmap(
+        start.swapaxes(-1, -2) @ expmap_to_rotmat(second[..., 3:].reshape(shape))
+    )
+    out = np.empty(np.broadcast_shapes(first.shape, second.shape))
+    out[..., :3] = 0.5 * (first[..., :3] + second[..., :3])
+    out[..., 3:] = rotmat_to_expmap(start @ expmap_to_rotmat(half_step)).reshape(
+        out.shape[:-1] + (-1,)
+    )
+    return out
