@@ -28,7 +28,8 @@ Predictors: the models named, zero-velocity, ``history_match`` (the take's own
 history played on), and per model two hand-overs (the model's first second,
 crossfaded over 0.5 s into the history-matched continuation): always, and only
 where the observed history is periodic; and what the add-on's core call
-(``continuation.continue_motion``: drift removed, the take's own history played
+(``continuation.continue_motion``: the model's continuations of the take and of its
+mirror image averaged, drift removed, the take's own history played
 on after the model's lead, the check on the take where the model goes on alone,
 the seam, the root on the planted feet) makes of the window, with and without
 its check on the take. And, per model, a bound rather than a predictor: the

@@ -58,7 +58,7 @@ class MotionSettings(bpy.types.PropertyGroup):
         name="Check on the take", default=True,
         description="Before predicting, let the model continue a few earlier moments of "
         "the take and trust its prediction only as far, and settle there only as soon, as it "
-        "beat holding the pose there",
+        "beat holding the pose there (no further where trusting it less did about as well)",
     )
     variations: bpy.props.IntProperty(
         name="Variations", default=1, min=1, max=MAX_VARIATIONS,

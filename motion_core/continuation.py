@@ -13,14 +13,16 @@ way, and nowhere else on the add-on's path:
   which the data sets barely animate) are held at the training mean for the
   model and keep the take's own pose in the result; both are reported;
 * the predictor continues the rows (:meth:`motion_core.runtime.Predictor.passes`
-  owns the chaining of passes);
+  owns the chaining of passes), and a learned one also their mirror image: the two
+  continuations are averaged, the mirrored one mirrored back (:mod:`motion_core.mirror`);
 * past the model's lead the take's own history plays on (``long_method``, by default
   ``history``: the take's own cycle after 0.4 s where it repeats closely, the moment
   that best matches the cut after the model's first second where it does not);
 * where the model goes on alone (the horizon within its lead, or ``model``), it is
   checked on the take itself: it continues a few earlier moments of the history, whose
   continuations are known, and its prediction is then trusted as far as that
-  check says it beats holding the pose (:func:`check_on_take`);
+  check says it beats holding the pose, and no further where trusting it less does
+  about as well (:func:`check_on_take`);
 * the seam is blended: the prediction is offset, per joint, towards the
   observed motion's own next row (its last angular velocity continued), and the
   offset fades out over ``blend_rows``;
@@ -120,10 +122,11 @@ LATE_HANDOVER_S = 1.0
 # moments of the history, a quarter of a second apart, each compared with the second
 # of the take that followed. The trust is reached over a ramp the check picks too: the
 # model's first moments, where it is surest, are kept, for longer where it does well.
-# Picking the ramp (against 1 s always), on the real-take corpus (benchmarks/real_takes.py,
-# dgcn, 1 s): a wave 1.33 / 1.06 -> 1.05 / 1.02 of holding's error at 400 ms / 1 s, the
-# mean 0.83 / 0.82 -> 0.82 / 0.81; on H3.6M's test takes, the model's own data, 36.5 ->
-# 37.0 mm at 0-400 ms and 71.2 -> 71.5 at 0-1 s (benchmarks/long_horizon.py, 1 s).
+# Picking the ramp (against 1 s always; before the mirror average and the margin), on
+# the real-take corpus (benchmarks/real_takes.py, dgcn, 1 s): a wave 1.33 / 1.06 -> 1.05
+# / 1.02 of holding's error at 400 ms / 1 s, the mean 0.83 / 0.82 -> 0.82 / 0.81; on
+# H3.6M's test takes, the model's own data, 36.5 -> 37.0 mm at 0-400 ms and 71.2 ->
+# 71.5 at 0-1 s (benchmarks/long_horizon.py, 1 s).
 CHECK_SECONDS = 1.0
 CHECK_MOMENTS = 8
 CHECK_STRIDE_SECONDS = 0.25
@@ -654,9 +657,9 @@ def check_on_take(model: _ModelRows, horizon: int, rate_hz: float, blend_rows: i
 
     Measured (benchmarks/real_takes.py, benchmarks/long_horizon.py): on the real-take
     corpus the takes the model continues on its own come closer to holding or better
-    (against no check: 13 -> 14 of 17 beat holding at 1 s, the worst 1.22 -> 1.09, a
-    wave 1.11 -> 1.02, a CMU walk 1.00 -> 0.98); on H3.6M's test takes, the model's own
-    data, it costs 0.7 mm at 0-400 ms and 1.0 mm at 0-1 s. Where the
+    (against no check: 14 -> 15 of 17 beat holding at 1 s, the worst 1.15 -> 1.08, a
+    wave 1.12 -> 0.99, a CMU walk 0.94 -> 0.93); on H3.6M's test takes, the model's own
+    data, it costs 1.6 mm at 0-400 ms and 1.8 mm at 0-1 s. Where the
     take's history plays on after the model's lead nothing is checked: damping a
     cycle was better by MPJPE there but kept a third less of the motion alive at
     2-4 s."""

@@ -8,9 +8,17 @@ position goes to ``(-x, y, z)``. Both skeletons' joint frames are the world's at
 so this needs no rest pose: only the pairs of joints, found by name.
 
 The add-on continues a take and its mirror image and averages the two, the mirror
-brought back (:func:`halfway_rows`). A model that learned from right-handed people
-continues a left-handed motion as it would the right-handed one. On the real-take
-corpus this measured (see :data:`motion_core.continuation.MIRROR_AVERAGE`).
+brought back (:func:`halfway_rows`), so a motion continues the same whichever side
+of the body makes it. Measured at 1 s, with the check on the take as it was before
+its margin: on the real-take corpus (benchmarks/real_takes.py, dgcn) 14 -> 15 of 17
+takes beat holding the last pose, the mean 0.82 / 0.81 -> 0.80 / 0.81 of holding's
+error at 400 ms / 1 s, most on walks (a Bandai walk 0.51 -> 0.47, a CMU walk 0.98 ->
+0.93 at 1 s); on H3.6M's test takes (benchmarks/long_horizon.py --horizon 1) the
+model alone 36.4 / 70.2 -> 35.8 / 69.7 mm at 0-400 ms / 0-1 s, the add-on's core
+call 37.0 / 71.5 -> 36.6 / 71.2. It costs a second model pass over the batch: a 1 s
+continuation 43 -> 60 ms, with the check 370 -> 490 ms (one core). The standard
+protocols measure the models themselves, unmirrored; mirrored, dgcn-h36m's euler
+error there would be no better (1.554 -> 1.564 rad at 1 s, 0.313 -> 0.314 at 80 ms).
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation, Slerp
 
-from motion_core import datasets, runtime
+from motion_core import continuation, datasets, runtime
 from motion_core.continuation import (
     CONTACT_MM,
     FEET,
@@ -343,6 +343,21 @@ def test_a_model_that_loses_to_holding_on_the_take_is_damped_towards_the_pose():
     assert "check" not in unchecked.method
     baseline = continue_motion(still, runtime.load("constant-velocity"), 50)
     assert baseline.method == "constant-velocity"  # a baseline stays itself
+
+
+def test_of_the_choices_as_good_as_the_best_the_check_keeps_least_of_the_model(monkeypatch):
+    # A walk the model continues far better than holding does: the check trusts it in
+    # full; were every choice counted as good as the best, the pose would win at once.
+    motion = walk_motion(H36M, seconds=6.0)
+    history = CanonicalMotion(motion.root_positions[:125], motion.expmaps[:125])
+    predictor = runtime.load("dgcn-h36m")
+
+    def method(margin: float) -> str:
+        monkeypatch.setattr(continuation, "CHECK_MARGIN", margin)
+        return continue_motion(history, predictor, 25, long_method="model", root="in_place").method
+
+    assert "of the way from the pose" not in method(continuation.CHECK_MARGIN)
+    assert f", 0% of the way from the pose after {RAMP_CHOICES_SECONDS[0]:g} s" in method(1e9)
 
 
 def test_a_real_walk_continued_travels_at_the_pace_its_feet_set(data_root):
