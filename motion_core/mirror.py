@@ -28,7 +28,7 @@ from functools import cache
 
 import numpy as np
 
-from motion_core.rotations import expmap_to_rotmat, rotmat_to_expmap
+from motion_core.rotations import expmap_to_quat, quat_slerp, quat_to_expmap
 from motion_core.skeleton import Skeleton
 
 _SIDES = {"Left": "Right", "Right": "Left", "L": "R", "R": "L"}
@@ -74,13 +74,8 @@ def halfway_rows(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     """Rows halfway between two: the root's positions averaged, each rotation the
     midpoint of the shortest arc between the two. (..., W) x2 -> (..., W)"""
     shape = first.shape[:-1] + (-1, 3)
-    start = expmap_to_rotmat(first[..., 3:].reshape(shape))
-    half_step = 0.5 * rotmat_to_expmap(
-        start.swapaxes(-1, -2) @ expmap_to_rotmat(second[..., 3:].reshape(shape))
-    )
-    out = np.empty(np.broadcast_shapes(first.shape, second.shape))
+    quats = [expmap_to_quat(rows[..., 3:].reshape(shape)) for rows in (first, second)]
+    out = np.empty(first.shape)
     out[..., :3] = 0.5 * (first[..., :3] + second[..., :3])
-    out[..., 3:] = rotmat_to_expmap(start @ expmap_to_rotmat(half_step)).reshape(
-        out.shape[:-1] + (-1,)
-    )
+    out[..., 3:] = quat_to_expmap(quat_slerp(*quats, 0.5)).reshape(first.shape[:-1] + (-1,))
     return out
