@@ -4,7 +4,7 @@ VENV := .venv
 VENV42 := .venv-bpy42
 PY := $(VENV)/bin/python
 
-.PHONY: demo test
+.PHONY: demo test test-fast
 
 # Blender 5.0 (bpy 5.0.1), torch, the tools: everything but the 4.2 check.
 $(VENV)/.installed: pyproject.toml
@@ -25,3 +25,9 @@ test: $(VENV)/.installed $(VENV42)/.installed
 	$(VENV)/bin/ruff check .
 	OMP_NUM_THREADS=1 $(PY) -m pytest -q
 	$(VENV42)/bin/python -m pytest -q -m bpy
+
+# The fast lane while working (under 3 minutes): lint and every test but the slow ones,
+# on Blender 5.0 only. `make test` is the gate CI runs.
+test-fast: $(VENV)/.installed
+	$(VENV)/bin/ruff check .
+	OMP_NUM_THREADS=1 $(PY) -m pytest -q -m "not slow"

@@ -18,7 +18,8 @@ import bpy
 
 import blender_addon
 from motion_core import runtime
-from motion_core.retarget import CanonicalMotion, resample_motion
+from motion_core.motion import CanonicalMotion
+from motion_core.retarget import resample_motion
 from motion_core.root_motion import rows_to_absolute
 from motion_core.sample_takes import walk_cycle
 from motion_core.skeleton import H36M
@@ -37,9 +38,11 @@ def main() -> None:
     scene = bpy.context.scene
     scene.render.fps = 30
     obj = build_rig("h36m", name="Walker")
-    walk = CanonicalMotion.from_frames(rows_to_absolute(walk_cycle(H36M, 4.0), H36M))
+    walk = CanonicalMotion.from_frames(
+        rows_to_absolute(walk_cycle(H36M, 4.0), H36M), H36M, 25.0
+    )
     times = [t * 25 / 30 for t in range(120)]  # 4 s of 30 fps frames, in 25 Hz steps
-    key_take(obj, resample_motion(walk, range(len(walk)), times).frames, action_name="walk")
+    key_take(obj, resample_motion(walk, range(len(walk)), times, 30.0).frames, action_name="walk")
     bpy.context.view_layer.objects.active = obj
     settings = scene.motion_continuation
     settings.model, settings.horizon = args.model, 1.0

@@ -53,12 +53,8 @@ import numpy as np
 
 from motion_core import datasets, runtime
 from motion_core.baselines import zero_velocity
-from motion_core.continuation import continue_motion, model_lead_seconds
+from motion_core.continuation import continue_motion
 from motion_core.history_match import (
-    HANDOVER_BLEND_S,
-    HANDOVER_S,
-    OBSERVED_MIN_CYCLES,
-    PERIOD_MIN_RMS_MM,
     hand_over,
     hand_over_after,
     history_match,
@@ -67,11 +63,13 @@ from motion_core.history_match import (
 )
 from motion_core.kinematics import forward_kinematics
 from motion_core.model_card import BEST_MATCH_BOUND, BOUND_MATCHES
+from motion_core.motion import CanonicalMotion, rows_for
 from motion_core.periodicity import dominant_period, foot_sliding, joint_speed
 from motion_core.protocol import copy_duplicate_joints
-from motion_core.retarget import CanonicalMotion
+from motion_core.recipe import model_lead_seconds
 from motion_core.root_motion import absolute_to_rows, rows_to_absolute, rows_to_trajectory
-from motion_core.skeleton import get_skeleton
+from motion_core.skeleton import FOOT_JOINTS, get_skeleton
+from motion_core.tuning import TUNING
 from motion_core.variations import continue_from_lag, distinct_lags
 
 DEFAULT_MODELS = ("dgcn-h36m", "cha-h36m", "dgcn-cmu", "cha-cmu")
@@ -83,7 +81,6 @@ SPEED_SUMMARIES = (
     "speed_ratio_horizon_observed",
     "speed_ratio_last_window_observed",
 )
-FEET = ("LeftFoot", "RightFoot", "LeftToeBase", "RightToeBase")
 GAIT_ACTIONS = ("walking", "running")  # periods are measured on takes whose action starts so
 
 
@@ -183,13 +180,14 @@ def score_take(windows, predictions, skeleton, rate, scores, joints=None):
     last = measured(observed_zeroed[:, -1:])
     truth_speed = joint_speed(np.concatenate([last, measured(truth_zeroed)], 1), rate)
     observed_speed = joint_speed(measured(observed_zeroed), rate).mean(1)
-    feet = [skeleton.index(name) for name in FEET]
+    feet = [skeleton.index(name) for name in FOOT_JOINTS]
     observed_rows = windows.observed.shape[1]
     short = min(int(round(SHORT_S * rate)), horizon)
     gait = windows.action.startswith(GAIT_ACTIONS)
 
     def period(positions, min_cycles=1.5):
-        return dominant_period(positions, rate, min_cycles=min_cycles, min_rms=PERIOD_MIN_RMS_MM)
+        return dominant_period(positions, rate, min_cycles=min_cycles,
+                               min_rms=TUNING.period_min_rms_mm)
 
     observed_and_truth = np.concatenate([windows.observed, windows.future], 1)
     zeroed_and_truth = np.concatenate([observed_zeroed, truth_zeroed], 1)
@@ -199,7 +197,7 @@ def score_take(windows, predictions, skeleton, rate, scores, joints=None):
         world = world_positions(rows, zeroed, skeleton)[observed_rows : observed_rows + n]
         truth_sliding.append(np.nanmean(foot_sliding(world, feet, rate)))
     observed_periods = (
-        [period(o, OBSERVED_MIN_CYCLES) for o in measured(observed_zeroed)] if gait else []
+        [period(o, TUNING.period_min_cycles) for o in measured(observed_zeroed)] if gait else []
     )
     for name, predicted in predictions.items():
         zeroed = copy_duplicate_joints(forward_kinematics(predicted, skeleton, True), skeleton)
@@ -234,7 +232,7 @@ def addon_path(observed, horizon, model, skeleton, rate, **options):
     for rows in observed:
         absolute = rows_to_absolute(rows, skeleton)
         continued = continue_motion(
-            CanonicalMotion.from_frames(absolute), model, horizon, rate_hz=rate, **options
+            CanonicalMotion.from_frames(absolute, skeleton, rate), model, horizon, **options
         )
         both = np.concatenate([absolute, continued.motion.frames[1:]])
         out.append(absolute_to_rows(both, skeleton)[len(rows):])
@@ -270,8 +268,8 @@ def predict_all(windows, horizon, models, skeleton, rate):
     history = history_match(observed, horizon, rate)
     predictions = {"zero-velocity": zero_velocity(observed, horizon), "history match": history}
     periodic = observed_is_periodic(observed, rate)
-    handover = int(round(HANDOVER_S * rate))
-    blend = int(round(HANDOVER_BLEND_S * rate))
+    handover = rows_for(TUNING.cycle_lead_seconds, rate)
+    blend = rows_for(TUNING.handover_blend_seconds, rate)
     for name, model in models.items():
         predicted = model.predict(observed, horizon)
         handed = hand_over(predicted, history, handover, blend)

@@ -5,7 +5,7 @@
 
 The takes are the humanoid ones of ``benchmarks/corpus/manifest.json`` (files in
 ``corpus/``, loaded as ``benchmarks/real_takes.py`` loads them). A cut needs the
-add-on's ``HISTORY_SECONDS`` of the take before it and ``MIN_TRUTH_S`` after it;
+add-on's ``TUNING.history_seconds`` of the take before it and ``MIN_TRUTH_S`` after it;
 ``--cuts`` cuts are spread from the first such frame to the last that leaves 10 s
 of the take after it, or on a shorter take 2 s. At each cut the history is what
 the add-on reads (``session.prepare``: rows at the model's rate, the last at the
@@ -45,32 +45,34 @@ from blender_addon import actions, rig, session
 from motion_cli.batch import load_input
 from motion_core.continuation import (
     DEFAULT_SKELETON,
-    HISTORY_SECONDS,
     ContinuationError,
     ContinuationSettings,
     run_steps,
 )
-from motion_core.retarget import CanonicalMotion
+from motion_core.motion import CanonicalMotion
+from motion_core.recipe import OWN_CYCLE
 from motion_core.root_motion import absolute_to_rows
 from motion_core.skeleton import get_skeleton
+from motion_core.tuning import TUNING
 
 SHORT_S, LONG_S = 4.0, 10.0  # the horizons
 WINDOWS = {SHORT_S: "0-1,1-2,2-4", LONG_S: "0-1,1-2,2-4,4-10"}
 MIN_TRUTH_S = 2.0  # the least of the take a cut leaves after it
-HANDED_OVER = "then the take's own cycle"  # in the method of a continuation that handed over
 
 
 @dataclass
 class Cut:
-    """One cut, every row in the data set's root coding: the last ``HISTORY_SECONDS``
+    """One cut, every row in the data set's root coding: the last ``TUNING.history_seconds``
     of the history (T, W), the truth (H, W) padded with its last row past ``truth_rows``,
-    each predictor's (H, W) and the method the add-on says made each."""
+    each predictor's (H, W), the method the add-on says made each (for the record) and
+    what each played on after the model's lead."""
 
     observed: np.ndarray
     future: np.ndarray
     truth_rows: int
     predictions: dict[str, np.ndarray]
     methods: dict[str, str]
+    played_on: dict[str, str]  # recipe.Recipe.plays_on of each
     joints: np.ndarray  # the canonical joints the rig maps
     rate_hz: float
     history_s: float  # what the add-on read before the cut (it reads more where there is)
@@ -78,7 +80,7 @@ class Cut:
     @property
     def handed_over(self) -> bool:
         """Whether a continuation (the default's) went on with the take's own cycle."""
-        return any(HANDED_OVER in method for method in self.methods.values())
+        return OWN_CYCLE in self.played_on.values()
 
 
 def predictor_settings(model: str, skeleton: str) -> dict[str, ContinuationSettings]:
@@ -103,14 +105,14 @@ def predictor_settings(model: str, skeleton: str) -> dict[str, ContinuationSetti
 
 
 def cut_frames(start: float, end: float, fps: float, count: int) -> np.ndarray:
-    """``count`` cuts from the first frame with ``HISTORY_SECONDS`` of the take before it
+    """``count`` cuts from the first frame with ``TUNING.history_seconds`` of the take before it
     to the last leaving 10 s after it, or on a shorter take ``MIN_TRUTH_S``; duplicates
     dropped. Raises ValueError for a take too short for any cut."""
-    first = np.ceil(start + HISTORY_SECONDS * fps)
+    first = np.ceil(start + TUNING.history_seconds * fps)
     tails = [s for s in (LONG_S, MIN_TRUTH_S) if np.floor(end - s * fps) >= first]
     if not tails:
         raise ValueError(
-            f"too short: {(end - start) / fps:.2f} s, and a cut needs {HISTORY_SECONDS:g} s "
+            f"too short: {(end - start) / fps:.2f} s, and a cut needs {TUNING.history_seconds:g} s "
             f"before it and {MIN_TRUTH_S:g} s after"
         )
     last = np.floor(end - tails[0] * fps)
@@ -126,33 +128,33 @@ def rows_after(history: CanonicalMotion, following: CanonicalMotion, skeleton) -
 
 def continue_cut(obj, scene, cut: int, horizon_s: float, settings: dict) -> Cut:
     """Every predictor's continuation of one cut and the truth, all through the add-on."""
-    predictions, methods, rates = {}, {}, set()
+    predictions, methods, played_on, rates = {}, {}, {}, set()
     for label, template in settings.items():
         plan = session.prepare(
             obj, scene, replace(template, cut_frame=cut, horizon_seconds=horizon_s)
         )
         (continuation,) = run_steps(session.predict_steps(plan))
-        after_cut = CanonicalMotion(
-            continuation.motion.root_positions[1:], continuation.motion.expmaps[1:]
-        )
+        after_cut = continuation.motion[1:]
         name = label.format(model=plan.predictor.name)
         predictions[name] = rows_after(plan.history, after_cut, plan.binding.skeleton)
         methods[name] = continuation.method
+        played_on[name] = continuation.recipe.plays_on
         rates.add(plan.clock.rate_hz)
     if len(rates) > 1:
         raise ValueError(f"the predictors run at different rates ({sorted(rates)} Hz)")
     instants = plan.clock.row_instants(cut, plan.horizon)
     instants = instants[instants <= plan.end_frame + 1e-6]
     with session.playing(obj, plan.source):
-        truth = rig.read_motion(obj, plan.binding, instants, scene)
+        truth = rig.read_motion(obj, plan.binding, instants, plan.clock.rate_hz, scene)
     future = rows_after(plan.history, truth, plan.binding.skeleton)
     observed = absolute_to_rows(plan.history.frames, plan.binding.skeleton)
     return Cut(
-        observed[-plan.clock.rows_in(HISTORY_SECONDS) :],
+        observed[-plan.clock.rows_in(TUNING.history_seconds) :],
         future[np.minimum(np.arange(plan.horizon), len(future) - 1)],
         len(future),
         predictions,
         methods,
+        played_on,
         np.flatnonzero(plan.binding.mapped),
         plan.clock.rate_hz,
         plan.clock.seconds(len(plan.history) - 1),
@@ -250,7 +252,7 @@ def main(argv: list[str] | None = None) -> int:
         all_cuts = [c for _, cuts in by_horizon[horizon] for c in cuts]
         settings_text = (
             f"{len(by_horizon[horizon])} takes, {len(all_cuts)} cuts; observed "
-            f"{HISTORY_SECONDS:g} s ({len(first.observed)} rows at {rate:g} Hz), predicted "
+            f"{TUNING.history_seconds:g} s ({len(first.observed)} rows at {rate:g} Hz), predicted "
             f"{horizon:g} s ({horizon_rows} rows) by the add-on, scored on the joints each rig "
             f"maps; the default handed over to the take's own cycle at "
             f"{sum(c.handed_over for c in all_cuts)} of {len(all_cuts)} cuts"

@@ -45,10 +45,10 @@ from blender_addon import ghost, mapping, preferences, session  # noqa: E402
 from blender_addon.rig import scene_fps  # noqa: E402
 from motion_cli.batch import load_input  # noqa: E402
 from motion_core.continuation import (  # noqa: E402
-    HISTORY_SECONDS,
     ContinuationError,
     ContinuationSettings,
 )
+from motion_core.tuning import TUNING  # noqa: E402
 
 MANIFEST = ROOT / "benchmarks" / "corpus" / "manifest.json"
 CORPUS = ROOT / "corpus"
@@ -85,12 +85,12 @@ def mapped_bones(obj: bpy.types.Object) -> tuple[int, np.ndarray]:
 def cut_frames(start: float, end: float, fps: float, count: int) -> np.ndarray:
     """``count`` cuts from 35 % to 80 % of the take, each with the add-on's history
     before it and a second after it; duplicates (short takes) dropped."""
-    first = start + HISTORY_SECONDS * fps
+    first = start + TUNING.history_seconds * fps
     last = end - FUTURE_SECONDS * fps
     if np.floor(last) < np.ceil(first):
         raise ValueError(
             f"the take is {(end - start) / fps:.2f} s long; cuts need "
-            f"{HISTORY_SECONDS:.0f} s before and {FUTURE_SECONDS:.0f} s after"
+            f"{TUNING.history_seconds:.0f} s before and {FUTURE_SECONDS:.0f} s after"
         )
     wanted = start + np.linspace(FIRST_CUT, LAST_CUT, count) * (end - start)
     return np.unique(np.clip(np.round(wanted), np.ceil(first), np.floor(last)).astype(int))

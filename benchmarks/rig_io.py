@@ -22,7 +22,7 @@ import numpy as np
 
 from blender_addon import rig
 from blender_addon.actions import fcurves_of
-from motion_core.retarget import CanonicalMotion
+from motion_core.motion import CanonicalMotion
 from motion_core.skeleton import CMU
 from motion_core.timing import ModelClock
 from sample_rigs.rigs import build_rig, key_take
@@ -67,14 +67,14 @@ def main() -> None:
     key_take(obj, synthetic_take(250), frame_step=30 / 25)  # 10 s of user animation
     cut = 90
     clock = ModelClock(25.0, rig.scene_fps(scene))
-    prediction = CanonicalMotion.from_frames(synthetic_take(126))
+    prediction = CanonicalMotion.from_frames(synthetic_take(126), CMU, 25.0)
     timings, reads = [], []
     for _ in range(args.repeats):
         start = time.perf_counter()
         binding = rig.bind(obj, CMU)
-        history = rig.read_motion(obj, binding, clock.history_instants(cut, 50))
+        history = rig.read_motion(obj, binding, clock.history_instants(cut, 50), clock.rate_hz)
         read = time.perf_counter()
-        action = rig.write_motion(obj, binding, prediction, cut, clock.rate_hz)
+        action = rig.write_motion(obj, binding, prediction, cut)
         timings.append(time.perf_counter() - start)
         reads.append(read - start)
         keys = sum(len(c.keyframe_points) for c in fcurves_of(action, obj))

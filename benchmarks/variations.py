@@ -32,8 +32,8 @@ from long_horizon import load_test_takes, take_windows
 from motion_core import datasets, runtime
 from motion_core.continuation import continue_motion, continue_variations_steps, run_steps
 from motion_core.kinematics import forward_kinematics
+from motion_core.motion import CanonicalMotion
 from motion_core.protocol import copy_duplicate_joints
-from motion_core.retarget import CanonicalMotion
 from motion_core.root_motion import rows_to_absolute
 from motion_core.skeleton import get_skeleton
 
@@ -54,7 +54,7 @@ def perturbed(history: CanonicalMotion, rng: np.random.Generator) -> CanonicalMo
     frames = history.frames
     jitter = rng.normal(size=frames.shape) * noise_level(frames)
     jitter[:, :6] = 0.0  # the root is left where it went
-    return CanonicalMotion.from_frames(frames + jitter)
+    return history.with_frames(frames + jitter)
 
 
 def pairwise_distance(poses: np.ndarray) -> float:
@@ -78,13 +78,13 @@ def score_window(motions: list[np.ndarray], truth: np.ndarray, skeleton) -> dict
 
 
 def variations_by_matches(history, model, horizon, count, rate):
-    out = run_steps(continue_variations_steps(history, model, horizon, count, rate_hz=rate))
+    out = run_steps(continue_variations_steps(history, model, horizon, count))
     return [c.motion.frames[1:] for c in out]
 
 
 def variations_by_noise(history, model, horizon, count, rate, rng):
     histories = [history] + [perturbed(history, rng) for _ in range(count - 1)]
-    return [continue_motion(h, model, horizon, rate_hz=rate).motion.frames[1:]
+    return [continue_motion(h, model, horizon).motion.frames[1:]
             for h in histories]
 
 
@@ -155,7 +155,7 @@ def main() -> None:
             continue
         for observed, future in zip(windows.observed, windows.future, strict=True):
             absolute = rows_to_absolute(np.concatenate([observed, future]), skeleton)
-            history = CanonicalMotion.from_frames(absolute[:observed_rows])
+            history = CanonicalMotion.from_frames(absolute[:observed_rows], skeleton, rate)
             truth = absolute[observed_rows:]
             rows["matches"].append(score_window(
                 variations_by_matches(history, model, horizon, args.count, rate), truth, skeleton))

@@ -153,10 +153,11 @@ def read_motion(
     obj: bpy.types.Object,
     binding: RigBinding,
     frames: Sequence[float],
+    rate_hz: float,
     scene: bpy.types.Scene | None = None,
 ) -> CanonicalMotion:
-    """The evaluated pose at scene ``frames`` (fractional allowed) -> canonical motion (T, ...).
-    The scene's current frame is restored afterwards."""
+    """The evaluated pose at scene ``frames`` (fractional allowed, ``rate_hz`` a second)
+    -> canonical motion (T, ...). The scene's current frame is restored afterwards."""
     scene = scene or bpy.context.scene
     depsgraph = bpy.context.evaluated_depsgraph_get()
     count = len(obj.pose.bones)
@@ -173,7 +174,7 @@ def read_motion(
             world[i] = np.array(evaluated.matrix_world) @ pose
     finally:
         scene.frame_set(current[0], subframe=current[1])
-    return retarget.canonical_from_world_pose(binding, world)
+    return retarget.canonical_from_world_pose(binding, world, rate_hz)
 
 
 @dataclass(frozen=True)
@@ -218,11 +219,11 @@ def write_motion(
     binding: RigBinding,
     motion: CanonicalMotion,
     cut_frame: float,
-    rate_hz: float,
+    *,
     action_name: str | None = None,
     scene: bpy.types.Scene | None = None,
 ) -> bpy.types.Action:
-    """Key canonical ``motion`` (rows at ``rate_hz``, ``motion[0]`` at ``cut_frame``) into
+    """Key canonical ``motion`` (``motion[0]`` at ``cut_frame``, rows at its own rate) into
     a new action.
 
     Returns the action, not assigned (:func:`blender_addon.actions.assign`). Keys sit at
@@ -234,10 +235,10 @@ def write_motion(
     if not (np.all(np.isfinite(motion.expmaps)) and np.all(np.isfinite(motion.root_positions))):
         raise ValueError("the motion to key holds NaN or infinite values; nothing was written")
     scene = scene or bpy.context.scene
-    clock = ModelClock(rate_hz, scene_fps(scene))
+    clock = ModelClock(motion.rate_hz, scene_fps(scene))
     frames = clock.key_frames(cut_frame, len(motion) - 1)
     sampled = retarget.resample_motion(
-        motion, np.arange(len(motion)), clock.rows_at(cut_frame, frames)
+        motion, np.arange(len(motion)), clock.rows_at(cut_frame, frames), clock.scene_fps
     )
     layout = RigLayout.of(obj)
     held = _pose_channels_at(obj, scene, cut_frame)

@@ -23,9 +23,7 @@ import bpy
 import numpy as np
 
 from motion_core.continuation import (
-    CYCLE_HISTORY_SECONDS,
     DEFAULT_SKELETON,
-    HISTORY_SECONDS,
     Continuation,
     ContinuationError,
     ContinuationSettings,
@@ -37,9 +35,12 @@ from motion_core.continuation import (
     resolve_predictor,
     run_steps,
 )
-from motion_core.retarget import CanonicalMotion, RigBinding
+from motion_core.motion import CanonicalMotion
+from motion_core.recipe import Recipe
+from motion_core.retarget import RigBinding
 from motion_core.skeleton import get_skeleton
 from motion_core.timing import ModelClock
+from motion_core.tuning import TUNING
 
 from . import actions, ghost, mapping, preferences, rig
 
@@ -55,6 +56,7 @@ class Result:
     cut_frame: int
     frames: np.ndarray  # scene frames keyed after the cut
     method: str  # what made the motion, in words
+    recipe: Recipe  # what made it, as the core decided it (the words are from this)
     error_seconds: np.ndarray | None = None  # time after the cut of each error sample
     error_mm: np.ndarray | None = None  # canonical mm, per row of the model after the cut
     error_scene: np.ndarray | None = None  # the same in scene units
@@ -142,7 +144,7 @@ def prepare(
     skeleton_name = choose_skeleton(obj, settings.skeleton, preferred)
     predictor = resolve_predictor(settings.model, skeleton_name, folders)
     clock = ModelClock(model_rate(predictor, skeleton_name), rig.scene_fps(scene))
-    count = clock.rows_in(HISTORY_SECONDS)
+    count = clock.rows_in(TUNING.history_seconds)
     available = clock.rows_between(start_frame, cut)
     needed = max(predictor.min_history, 2)
     if available < needed and not settings.pad_history:
@@ -156,7 +158,7 @@ def prepare(
         warnings.append(f"history padded: only {clock.seconds(available - 1):.2f} s before the cut")
     elif available < count:
         warnings.append(f"only {clock.seconds(available - 1):.2f} s of history before the cut; "
-                        f"the models are built around {HISTORY_SECONDS:g} s")
+                        f"the models are built around {TUNING.history_seconds:g} s")
     # The take plays at the cut while the rig is bound: a rig whose rest pose is no
     # figure is bound to its pose, which must be the take's, not a previous result's.
     current = scene.frame_current, scene.frame_subframe
@@ -168,13 +170,13 @@ def prepare(
         raise ContinuationError(str(error)) from None
     finally:
         scene.frame_set(current[0], subframe=current[1])
-    # Up to CYCLE_HISTORY_SECONDS where the take has it; its first pose repeated only
+    # Up to TUNING.cycle_history_seconds where the take has it; its first pose repeated only
     # as far as the model needs (so the take's own cycle is matched in real rows). The
     # take itself plays while it is read, not a previous result assigned in its place.
-    read = min(max(available, needed), clock.rows_in(CYCLE_HISTORY_SECONDS))
+    read = min(max(available, needed), clock.rows_in(TUNING.cycle_history_seconds))
     instants = np.maximum(clock.history_instants(cut, read), start_frame)
     with playing(obj, source):
-        history = rig.read_motion(obj, binding, instants, scene)
+        history = rig.read_motion(obj, binding, instants, clock.rate_hz, scene)
     if not (np.all(np.isfinite(history.expmaps)) and np.all(np.isfinite(history.root_positions))):
         raise ContinuationError(
             f"{obj.name}'s pose has NaN or infinite values before the cut: fix those keys"
@@ -188,8 +190,8 @@ def predict_steps(plan: Plan):
     """The core call, pass by pass: yields the fraction done, returns the list of
     Continuations (one, or the settings' variations)."""
     options = dict(
-        blend_rows=int(round(plan.settings.blend_seconds * plan.clock.rate_hz)),
-        root=plan.settings.root_motion, rate_hz=plan.clock.rate_hz,
+        blend_rows=plan.history.rows_for(plan.settings.blend_seconds, at_least=0),
+        root=plan.settings.root_motion,
         long_method=plan.settings.long_method, remove_drift=plan.settings.remove_drift,
         self_check=plan.settings.self_check,
     )
@@ -225,7 +227,7 @@ def _key_variation(plan: Plan, continuation: Continuation, made: list) -> bpy.ty
     obj, source, cut = plan.obj, plan.source, plan.settings.cut_frame
     with playing(obj, source):  # the pose at the cut is the take's
         keyed = rig.write_motion(obj, plan.binding, continuation.motion, cut,
-                                 plan.clock.rate_hz, f"{source.name}{SUFFIX}.keys", plan.scene)
+                                 action_name=f"{source.name}{SUFFIX}.keys", scene=plan.scene)
     made.append(keyed)
     continued = source.copy()
     made.append(continued)
@@ -250,7 +252,7 @@ def commit(plan: Plan, continuations: list[Continuation]) -> Result:
         first = continuations[0]
         keys = clock.key_frames(cut, plan.horizon)
         out = Result(keyed[0], first.model, plan.binding.skeleton.name, cut,
-                     keys[keys > cut], first.method,
+                     keys[keys > cut], first.method, first.recipe,
                      warnings=[*plan.warnings, *first.warnings, *_pace_warning(plan, first)])
         truth_rows = np.arange(1, plan.horizon + 1)
         truth_rows = truth_rows[clock.row_instants(cut, plan.horizon) <= plan.end_frame + 1e-6]
@@ -294,7 +296,7 @@ def _pace_warning(plan: Plan, continuation: Continuation) -> list[str]:
     if (
         plan.settings.horizon_seconds <= 1.0 + 1e-6
         or continuation.history_plays_on  # the take's own motion took over
-        or not plan.predictor.trained  # a baseline is what it is
+        or not continuation.recipe.learned  # a baseline is what it is
     ):
         return []
     return ["past about 1 s the motion slows down: the model goes on alone there (After the "
@@ -314,12 +316,13 @@ def _measure(plan: Plan, keyed: list[bpy.types.Action], rows: np.ndarray, warnin
     no instant has a finite truth; a take with NaN keys there adds a warning."""
     instants = plan.clock.row_instants(plan.settings.cut_frame, plan.horizon)[rows - 1]
     with playing(plan.obj, plan.source):
-        truth = rig.read_motion(plan.obj, plan.binding, instants, plan.scene)
+        truth = rig.read_motion(plan.obj, plan.binding, instants, plan.clock.rate_hz, plan.scene)
     joints = np.flatnonzero(plan.binding.mapped)
     errors = []
     for action in keyed:
         with playing(plan.obj, action):
-            predicted = rig.read_motion(plan.obj, plan.binding, instants, plan.scene)
+            predicted = rig.read_motion(plan.obj, plan.binding, instants, plan.clock.rate_hz,
+                                        plan.scene)
         errors.append(joint_error(predicted, truth, plan.binding.skeleton, joints))
     finite = np.isfinite(errors[0])
     if not finite.all():

@@ -52,11 +52,11 @@ from blender_addon import ghost, mapping, session  # noqa: E402
 from blender_addon.rig import scene_fps  # noqa: E402
 from motion_cli import plot, raster, render, report  # noqa: E402
 from motion_core.continuation import (  # noqa: E402
-    CYCLE_HISTORY_SECONDS,
     MAX_VARIATIONS,
     ContinuationError,
     ContinuationSettings,
 )
+from motion_core.tuning import TUNING  # noqa: E402
 
 DATASET_SUFFIXES = (".txt.gz", ".txt")
 INPUT_SUFFIXES = (".blend", ".bvh", *DATASET_SUFFIXES)
@@ -573,7 +573,7 @@ def render_comparison(obj, scene, args, errors: dict, title: str, out: Path) -> 
 
 def run_one(path: Path, name: str, args: argparse.Namespace) -> dict:
     started = time.perf_counter()
-    before = max(CYCLE_HISTORY_SECONDS, LEAD_IN_SECONDS)
+    before = max(TUNING.cycle_history_seconds, LEAD_IN_SECONDS)
     choice = CutChoice(args.cut, args.cut_fraction, before, args.horizon)
     obj, cut = load_take(path, choice)
     scene = bpy.context.scene

@@ -30,9 +30,6 @@ from motion_cli import batch, body
 from motion_core import runtime
 from motion_core.continuation import MODEL_FAMILIES
 from motion_core.protocol import HORIZONS_MS
-from motion_core.root_motion import rows_to_absolute
-from motion_core.sample_takes import walk_cycle
-from motion_core.skeleton import H36M
 
 WALK_SECONDS, CUT_SECONDS = 6.0, 4.0
 PICTURES = {"walk": "comparison_strip.png", "walk_character": "comparison_character.png"}
@@ -49,15 +46,13 @@ def default_model(skeleton: str = "h36m") -> str:
 
 def build_walk(path: Path, with_body: bool = False) -> Path:
     """The generated walk on a generated rig (with a skinned body) saved as ``path``."""
-    from sample_rigs.rigs import build_rig, key_take
+    from sample_rigs.rigs import walking_rig
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene
     scene.render.fps, scene.render.fps_base = 25, 1.0
-    obj = build_rig("h36m", name="Walker")
-    action = key_take(
-        obj, rows_to_absolute(walk_cycle(H36M, WALK_SECONDS), H36M), action_name="walk"
-    )
+    obj = walking_rig(WALK_SECONDS)
+    action = obj.animation_data.action
     if with_body:
         body.add_body(obj)
     scene.frame_start, scene.frame_end = 1, int(action.frame_range[1])

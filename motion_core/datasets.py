@@ -21,7 +21,16 @@ from pathlib import Path
 
 import numpy as np
 
-from motion_core.skeleton import Skeleton, get_skeleton
+# The rows' timing lives with the skeletons (the add-on's path never imports this
+# reader); the data-set tools read it from here too.
+from motion_core.skeleton import (  # noqa: F401
+    MODEL_FPS,
+    ROW_RATE_HZ,
+    SOURCE_FPS,
+    SUBSAMPLE,
+    Skeleton,
+    get_skeleton,
+)
 
 H36M_ACTIONS = (
     "walking", "eating", "smoking", "discussion", "directions", "greeting", "phoning", "posing",
@@ -37,15 +46,6 @@ CMU_ACTIONS = (
 )
 CMU_TRAIN_TRIALS = (1, 2, 3, 4, 5)
 CMU_TEST_TRIALS = (1,)
-SOURCE_FPS = 50
-MODEL_FPS = 25
-SUBSAMPLE = SOURCE_FPS // MODEL_FPS
-# Real time of one row as the models see it (after the subsampling by 2). H3.6M is
-# captured at 50 Hz, so its rows are 25 Hz. The CMU files are the 120 Hz capture:
-# their rows are 60 Hz, not the 25 Hz the published protocol's "40 ms" labels
-# assume (the labels are kept for the tables). Both are checked from the data's gait
-# cycles in tests/test_datasets.py.
-ROW_RATE_HZ = {"h36m": 25.0, "cmu": 60.0}
 
 DATASETS = {"h36m": H36M_ACTIONS, "cmu": CMU_ACTIONS}
 

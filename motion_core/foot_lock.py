@@ -6,14 +6,14 @@ root from :func:`motion_core.continuation.travel_on_planted_feet`, which keeps t
 lowest planted foot joint still; every other foot on the ground (the second foot of a
 stance, a foot that slides as the legs come to rest) still drifts. Here:
 
-* **contact** -- a foot joint is planted in a frame where it is within ``contact_mm``
-  of the lowest it went over the :data:`FLOOR_SECONDS` before (the take's last
-  moments before the cut included) and moves slower than :data:`PLANTED_SPEED_MM_S`
+* **contact** -- a foot joint is planted in a frame where it is within
+  ``foot_contact_mm`` of the lowest it went over the ``floor_seconds`` before (the
+  take's last moments before the cut included) and moves slower than ``planted_speed_mm_s``
   over the ground (a swing passes the floor far faster). Nothing later counts, so a
   longer horizon leaves the frames before it as they were;
 * **the pin** -- through a contact the joint keeps the ground position (x, z) it had
   when the contact began (at the cut at the earliest); when the contact ends the
-  offset from its free path fades out over :data:`RELEASE_SECONDS`, and a contact
+  offset from its free path fades out over ``release_seconds``, and a contact
   that begins while an offset is still fading starts from it, so nothing jumps;
 * **the ankle** (``Foot``) -- hip and knee turn to put it there
   (:func:`two_bone_ik`: the knee keeps the side it bent to); the foot keeps its
@@ -31,31 +31,28 @@ from __future__ import annotations
 import numpy as np
 
 from motion_core.kinematics import forward_kinematics_with_rotations
+from motion_core.motion import rows_for
 from motion_core.periodicity import local_floor
 from motion_core.rotations import expmap_to_rotmat, rotation_between, rotmat_to_expmap
-from motion_core.skeleton import Skeleton
+from motion_core.skeleton import LEGS, Skeleton
+from motion_core.tuning import TUNING, Tuning
 
-PLANTED_SPEED_MM_S = 500.0  # a swinging foot passes the floor at 1-3 m/s
-RELEASE_SECONDS = 0.2  # a released foot rejoins its free path over this
-FLOOR_SECONDS = 1.0  # the floor under a foot: the lowest it went over this, so far
-LEGS = (("LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase"),
-        ("RightUpLeg", "RightLeg", "RightFoot", "RightToeBase"))
 _FORWARD = np.array([0.0, 0.0, 1.0])  # a knee bends forward: +Z of the thigh's frame
 _TINY = 1e-9
 
 
-def trailing_floor(points: np.ndarray, rate_hz: float) -> np.ndarray:
+def trailing_floor(points: np.ndarray, rate_hz: float, tuning: Tuning = TUNING) -> np.ndarray:
     """The ground under a foot joint's path: the lowest it went over the
-    :data:`FLOOR_SECONDS` up to each frame. (T, 3) -> (T,) mm."""
-    return local_floor(points[:, 1:2], rate_hz, FLOOR_SECONDS, trailing=True)[:, 0]
+    ``tuning.floor_seconds`` up to each frame. (T, 3) -> (T,) mm."""
+    return local_floor(points[:, 1:2], rate_hz, tuning.floor_seconds, trailing=True)[:, 0]
 
 
-def contact_frames(points: np.ndarray, contact_mm: float, rate_hz: float) -> np.ndarray:
+def contact_frames(points: np.ndarray, rate_hz: float, tuning: Tuning = TUNING) -> np.ndarray:
     """Frames where a foot joint is planted (see the module). (T, 3) -> (T,) bool."""
     steps = np.linalg.norm(np.diff(points[:, [0, 2]], axis=0), axis=-1) * rate_hz
     speed = np.concatenate([steps[:1], steps])
-    near = points[:, 1] - trailing_floor(points, rate_hz) <= contact_mm
-    return near & (speed <= PLANTED_SPEED_MM_S)
+    near = points[:, 1] - trailing_floor(points, rate_hz, tuning) <= tuning.foot_contact_mm
+    return near & (speed <= tuning.planted_speed_mm_s)
 
 
 def pin_offsets(free: np.ndarray, planted: np.ndarray, release_rows: int) -> np.ndarray:
@@ -135,20 +132,20 @@ def _set_local(frames: np.ndarray, joint: int, rows: np.ndarray, local: np.ndarr
     frames[rows, 3 + 3 * joint : 6 + 3 * joint] = rotmat_to_expmap(local.swapaxes(-1, -2))
 
 
-def lock_planted_feet(frames: np.ndarray, skeleton: Skeleton, contact_mm: float,
-                      rate_hz: float, fixed_rows: int = 1, held=()) -> np.ndarray:
+def lock_planted_feet(frames: np.ndarray, skeleton: Skeleton, rate_hz: float,
+                      fixed_rows: int = 1, held=(), tuning: Tuning = TUNING) -> np.ndarray:
     """Absolute canonical frames (T, W), the first ``fixed_rows`` observed (the last of
     them the cut; they are left as they are and only tell where the floor was), with
     every planted ankle, then every planted toe, held where its contact began (see the
     module). A leg with a joint in ``held`` (indices kept at the take's pose) is left
     alone. -> (T, W)."""
     frames = np.array(frames, dtype=np.float64)
-    release = max(1, int(round(RELEASE_SECONDS * rate_hz)))
+    release = rows_for(tuning.release_seconds, rate_hz)
     legs = [tuple(skeleton.index(n) for n in names) for names in LEGS]
     legs = [leg for leg in legs if not set(leg[:3]) & set(held)]
 
     def planted(points):  # no contact begins before the cut: the observed rows stay
-        contact = contact_frames(points, contact_mm, rate_hz)
+        contact = contact_frames(points, rate_hz, tuning)
         contact[: fixed_rows - 1] = False
         return contact
 
@@ -173,8 +170,8 @@ def lock_planted_feet(frames: np.ndarray, skeleton: Skeleton, contact_mm: float,
         contact = planted(toes)
         moved, ground = _pins(toes, contact, release)
         targets, reached = _toe_targets(ankles[moved], toes[moved], ground)
-        floor = trailing_floor(toes, rate_hz)[moved]
-        fits = reached & (targets[:, 1] >= floor - contact_mm)
+        floor = trailing_floor(toes, rate_hz, tuning)[moved]
+        fits = reached & (targets[:, 1] >= floor - tuning.foot_contact_mm)
         if not fits.all():  # the contact ends where the foot cannot reach its pin
             contact[moved[~fits]] = False
             moved, ground = _pins(toes, contact, release)

@@ -32,6 +32,7 @@ import operator
 import numpy as np
 
 from motion_core.kinematics import forward_kinematics
+from motion_core.motion import rows_for
 from motion_core.periodicity import dominant_period
 from motion_core.root_motion import heading, rows_to_trajectory, trajectory_to_rows, yaw_matrix
 from motion_core.rotations import (
@@ -42,22 +43,12 @@ from motion_core.rotations import (
     rotmat_to_expmap,
 )
 from motion_core.skeleton import skeleton_for_width
-
-MATCH_S = 0.4  # the last moments compared with the history
-MIN_LOOP_S = 0.5  # no shorter loop: a lag of a few rows would stutter
-BLEND_S = 0.5  # the seam's offset fades out over this (shorter: the feet skate more)
+from motion_core.tuning import TUNING, Tuning
 
 
-def min_history_rows(
-    rate_hz: float, match_s: float = MATCH_S, min_loop_s: float = MIN_LOOP_S
-) -> int:
+def min_history_rows(rate_hz: float, tuning: Tuning = TUNING) -> int:
     """Rows of history :func:`continue_history` needs at ``rate_hz``."""
-    return rows_for(match_s, rate_hz) + rows_for(min_loop_s, rate_hz)
-
-
-def rows_for(seconds: float, rate_hz: float) -> int:
-    """Rows (at least one) that ``seconds`` span at ``rate_hz``."""
-    return max(1, int(round(seconds * rate_hz)))
+    return rows_for(tuning.match_seconds, rate_hz) + rows_for(tuning.min_loop_seconds, rate_hz)
 
 
 def match_lag(positions: np.ndarray, match_rows: int, min_lag: int) -> tuple[int, float]:
@@ -86,22 +77,21 @@ def continue_history(
     observed: np.ndarray,
     horizon: int,
     rate_hz: float,
-    match_s: float = MATCH_S,
-    min_loop_s: float = MIN_LOOP_S,
-    blend_s: float = BLEND_S,
     lag: int | None = None,
+    tuning: Tuning = TUNING,
 ) -> np.ndarray:
     """Continue one take's rows with its own history. (T, W) -> (horizon, W).
 
-    ``rate_hz`` is the rows' real rate (:data:`motion_core.datasets.ROW_RATE_HZ`),
-    which turns the durations into rows. ``lag`` plays on from a match already found
-    (rows back, as :func:`match_lag` gives it) instead of the best one.
+    ``rate_hz`` is the rows' real rate (:data:`motion_core.skeleton.ROW_RATE_HZ`),
+    which turns the durations of ``tuning`` (the match, the shortest loop, the seam's
+    blend) into rows. ``lag`` plays on from a match already found (rows back, as
+    :func:`match_lag` gives it) instead of the best one.
     """
     observed = np.asarray(observed, dtype=np.float64)
     if observed.ndim != 2:
         raise ValueError(f"one take's rows (T, W) are needed, got shape {observed.shape}")
     skeleton = skeleton_for_width(observed.shape[-1])
-    needed = min_history_rows(rate_hz, match_s, min_loop_s)
+    needed = min_history_rows(rate_hz, tuning)
     if len(observed) < needed:
         raise ValueError(
             f"continuing from the history needs at least {needed} rows "
@@ -110,7 +100,8 @@ def continue_history(
     if horizon < 1:
         raise ValueError(f"horizon must be at least one row, got {horizon}")
     frames = len(observed)
-    match_rows, min_lag = rows_for(match_s, rate_hz), rows_for(min_loop_s, rate_hz)
+    match_rows = rows_for(tuning.match_seconds, rate_hz)
+    min_lag = rows_for(tuning.min_loop_seconds, rate_hz)
     if lag is None:
         poses = forward_kinematics(observed, skeleton, zero_root=True)  # (T, J, 3)
         lag, _ = match_lag(poses, match_rows, min_lag)
@@ -120,7 +111,8 @@ def continue_history(
     into_loop = np.arange(horizon) % lag
     source = frames - lag + into_loop  # the history row each output row plays
     matched = frames - 1 - lag  # the history row the cut matched
-    blend_rows = min(int(round(blend_s * rate_hz)), lag - 1)  # the loop's end is unblended
+    # the loop's end is unblended
+    blend_rows = min(rows_for(tuning.history_blend_seconds, rate_hz, at_least=0), lag - 1)
     weight = np.clip(1.0 - into_loop / max(blend_rows, 1), 0.0, 1.0) * (blend_rows > 0)
 
     out = np.empty((horizon, observed.shape[-1]))
@@ -217,52 +209,38 @@ def hand_over(first: np.ndarray, second: np.ndarray, start: int, length: int) ->
 
 
 # ---- the product's continuations of takes that repeat --------------------------------
-# Where the history repeats, the model leads for HANDOVER_S and the take's own cycle
-# takes over. Handing over only where the history repeats (benchmarks/long_horizon.py,
-# H3.6M S5, 545 windows, after the model's first second) kept the model's 2-4 s error
-# (180.6 against 180.3 mm) while the motion kept 0.53 of the truth's speed instead of
-# 0.12 and walking its stride (period ratio 1.00); everywhere, it is worse on takes
-# that do not repeat. Handing over after 0.4 s instead of 1 s (the H3.6M protocol with
-# the drift removed: walking MPJPE at 1 s 55.9 against 76.6 mm, the 11-action average
-# 118.8 against 117.4; on the real-take corpus's 8 repeating takes the mean ratio to
-# holding the last pose at 1 s went from 0.88 to 0.74, every one of them below 1).
-HANDOVER_S = 0.4  # the model's own first moments
-HANDOVER_BLEND_S = 0.3  # then a crossfade this long into the history's continuation
-PERIOD_MIN_RMS_MM = 10.0  # joints that wobble less than this do not make a cycle
-OBSERVED_MIN_CYCLES = 1.25  # 2 s of history holds 1.3 of H3.6M's slowest strides
-# A cycle held this well (pooled lag correlation at the period) plays on; below it the
-# model leads for LATE_HANDOVER_S instead. At 0.5 an in-place Mixamo clip (0.67-0.73)
-# played a loose cycle at 1.37 times holding's error at 1 s (1.09 with the model's lead);
-# H3.6M's 0-1 s error fell 72.0 -> 70.2 mm with speed and walking period unchanged.
-PERIOD_MIN_CORRELATION = 0.75
+# Where the history repeats, the model leads for a short while and the take's own cycle
+# takes over (docs/RESULTS.md, Long continuations, has the measurements).
 
 
-def is_periodic(observed: np.ndarray, rate_hz: float) -> bool:
+def is_periodic(observed: np.ndarray, rate_hz: float, tuning: Tuning = TUNING) -> bool:
     """Whether a take's rows repeat: a dominant period of its root-zeroed joint
-    positions over at least :data:`OBSERVED_MIN_CYCLES` cycles. (T, W) -> bool."""
+    positions over at least ``tuning.period_min_cycles`` cycles, held as closely as
+    ``tuning.period_min_correlation``. (T, W) -> bool."""
     observed = np.asarray(observed, dtype=np.float64)
     poses = forward_kinematics(observed, skeleton_for_width(observed.shape[-1]), zero_root=True)
     period = dominant_period(
-        poses, rate_hz, min_cycles=OBSERVED_MIN_CYCLES, min_rms=PERIOD_MIN_RMS_MM,
-        min_correlation=PERIOD_MIN_CORRELATION,
+        poses, rate_hz, min_cycles=tuning.period_min_cycles, min_rms=tuning.period_min_rms_mm,
+        min_correlation=tuning.period_min_correlation,
     )
     return period is not None
 
 
 def hand_over_after(
-    predicted: np.ndarray, continuation: np.ndarray, lead_s: float, rate_hz: float
+    predicted: np.ndarray, continuation: np.ndarray, lead_s: float, rate_hz: float,
+    tuning: Tuning = TUNING,
 ) -> np.ndarray:
     """A model's prediction for its first ``lead_s``, crossfaded over
-    :data:`HANDOVER_BLEND_S` into another continuation. (H, W) x2 -> (H, W)."""
-    return hand_over(
-        predicted, continuation, rows_for(lead_s, rate_hz), rows_for(HANDOVER_BLEND_S, rate_hz)
-    )
+    ``tuning.handover_blend_seconds`` into another continuation. (H, W) x2 -> (H, W)."""
+    return hand_over(predicted, continuation, rows_for(lead_s, rate_hz),
+                     rows_for(tuning.handover_blend_seconds, rate_hz))
 
 
 def hand_over_to_history(
-    observed: np.ndarray, predicted: np.ndarray, rate_hz: float, lead_s: float = HANDOVER_S
+    observed: np.ndarray, predicted: np.ndarray, rate_hz: float, lead_s: float,
+    lag: int | None = None, tuning: Tuning = TUNING,
 ) -> np.ndarray:
     """A model's prediction for its first ``lead_s``, crossfaded into the take's own
-    continuation. (T, W), (H, W) -> (H, W)."""
-    history = continue_history(observed, len(predicted), rate_hz)
-    return hand_over_after(predicted, history, lead_s, rate_hz)
+    continuation (from its best match, or from ``lag`` rows back). (T, W), (H, W) -> (H, W)."""
+    history = continue_history(observed, len(predicted), rate_hz, lag=lag, tuning=tuning)
+    return hand_over_after(predicted, history, lead_s, rate_hz, tuning)

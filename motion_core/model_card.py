@@ -31,9 +31,8 @@ from pathlib import Path
 import numpy as np
 
 from motion_core import baselines, datasets, models, protocol, runtime, thesis_results
-from motion_core.continuation import LATE_HANDOVER_S
-from motion_core.history_match import HANDOVER_BLEND_S, HANDOVER_S, PERIOD_MIN_CORRELATION
 from motion_core.runtime.weights import load_weights
+from motion_core.tuning import TUNING
 
 LICENCES = {
     "h36m": "Trained on Human3.6M, which its authors license for non-commercial academic "
@@ -229,10 +228,12 @@ def long_horizon_section(weights, results: dict, source: Path) -> list[str]:
         f"{results['settings']}; {zero['windows']} windows of {LONG_HORIZON_DATA[dataset]}. "
         "The add-on's default is its own core call (`continuation.continue_motion`): the "
         "model's continuations of the take and of its mirror image averaged, drift "
-        f"removed, the model's first {HANDOVER_S:g} s crossfaded over {HANDOVER_BLEND_S:g} s "
+        f"removed, the model's first {TUNING.cycle_lead_seconds:g} s crossfaded over "
+        f"{TUNING.handover_blend_seconds:g} s "
         "into the take's own cycle where the observed history repeats closely (lag "
-        f"correlation {PERIOD_MIN_CORRELATION:g} at the period), else its first "
-        f"{LATE_HANDOVER_S:g} s into the moment of the take that best matches the cut; the "
+        f"correlation {TUNING.period_min_correlation:g} at the period), else its first "
+        f"{TUNING.late_lead_seconds:g} s into the moment of the take that best matches the "
+        "cut; the "
         "root travelling on the planted feet, and feet on the ground held where they landed.",
         "",
         "| | " + " | ".join(header) + " |",

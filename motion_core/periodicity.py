@@ -20,8 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-FOOT_CONTACT_MM = 20.0  # within 2 cm of its lowest height a foot counts as planted
-FLOOR_WINDOW_S = 1.0  # the lowest height is taken within +-0.5 s: longer than a swing
+from motion_core.tuning import TUNING
 
 
 def detrend(signal: np.ndarray) -> np.ndarray:
@@ -115,7 +114,7 @@ def joint_speed(positions: np.ndarray, rate_hz: float) -> np.ndarray:
     return steps.mean(-1) * rate_hz
 
 
-def local_floor(heights: np.ndarray, rate_hz: float, window_s: float = FLOOR_WINDOW_S,
+def local_floor(heights: np.ndarray, rate_hz: float, window_s: float = TUNING.floor_seconds,
                 trailing: bool = False) -> np.ndarray:
     """The ground under a foot: its lowest height within ``window_s`` around each frame,
     or, ``trailing``, over the ``window_s`` up to it (what was known by then). A take's
@@ -132,15 +131,16 @@ def foot_sliding(
     positions: np.ndarray,
     feet: np.ndarray | list[int],
     rate_hz: float,
-    threshold_mm: float = FOOT_CONTACT_MM,
-    floor_window_s: float = FLOOR_WINDOW_S,
+    threshold_mm: float = TUNING.foot_contact_mm,
+    floor_window_s: float = TUNING.floor_seconds,
 ) -> np.ndarray:
     """Mean horizontal speed (mm/s) of each foot while it is planted.
 
     ``positions`` (..., T, J, 3) are world positions (root motion included,
     Y up), ``feet`` the joint indices to measure. A foot is planted in a frame
     when it is within ``threshold_mm`` of its lowest height within
-    ``floor_window_s`` around that frame (the ground there: a take's height
+    ``floor_window_s`` around that frame (the contact rule of the foot lock,
+    :mod:`motion_core.foot_lock`, which can only look back) (the ground there: a take's height
     drifts, H3.6M's integrated root by centimetres a second, so the lowest
     height over a long take is no floor; a foot held up longer than the window
     counts as planted). A step between two planted frames counts. -> (..., F);

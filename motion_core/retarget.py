@@ -50,6 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from motion_core.kinematics import CANONICAL_TO_BLENDER, forward_kinematics_with_rotations
+from motion_core.motion import CanonicalMotion
 from motion_core.rotations import (
     BLENDER_EULER_ORDERS,
     euler_make_continuous,
@@ -68,32 +69,6 @@ from motion_core.skeleton import Skeleton, ancestors
 ZERO_OFFSET_MM = 1.0  # canonical offsets shorter than this give no direction
 ROTATION_MODES = ("QUATERNION", "AXIS_ANGLE", *BLENDER_EULER_ORDERS)
 _C = CANONICAL_TO_BLENDER
-
-
-@dataclass(frozen=True)
-class CanonicalMotion:
-    """Canonical skeleton motion with the root trajectory kept apart.
-
-    ``root_positions`` (T, 3): the root joint's position, mm, canonical frame.
-    ``expmaps`` (T, J, 3): every joint's exponential map, the root's first.
-    """
-
-    root_positions: np.ndarray
-    expmaps: np.ndarray
-
-    @property
-    def frames(self) -> np.ndarray:
-        """Data-set rows, (T, 3 + 3J): root position, then the expmaps."""
-        flat = self.expmaps.reshape(len(self.expmaps), -1)
-        return np.concatenate([self.root_positions, flat], axis=-1)
-
-    @classmethod
-    def from_frames(cls, frames: np.ndarray) -> CanonicalMotion:
-        frames = np.asarray(frames, dtype=np.float64)
-        return cls(frames[:, :3].copy(), frames[:, 3:].reshape(len(frames), -1, 3).copy())
-
-    def __len__(self) -> int:
-        return len(self.expmaps)
 
 
 @dataclass(frozen=True)
@@ -232,8 +207,11 @@ def bind_rig(
 
 
 # ---- rig pose <-> canonical ------------------------------------------------------
-def canonical_from_world_pose(binding: RigBinding, bone_world: np.ndarray) -> CanonicalMotion:
-    """World pose matrices of the rig's bones -> canonical motion. (T, B, 4, 4) -> (T, ...)."""
+def canonical_from_world_pose(
+    binding: RigBinding, bone_world: np.ndarray, rate_hz: float
+) -> CanonicalMotion:
+    """World pose matrices of the rig's bones, sampled ``rate_hz`` times a second ->
+    canonical motion. (T, B, 4, 4) -> (T, ...)."""
     skeleton = binding.skeleton
     bone_world = np.asarray(bone_world, dtype=np.float64)
     mapped = binding.mapped
@@ -250,7 +228,7 @@ def canonical_from_world_pose(binding: RigBinding, bone_world: np.ndarray) -> Ca
             globals_[:, j] = parent @ fill_local[j]
     expmaps = rotmat_to_expmap(np.swapaxes(local, -1, -2))
     root_heads = bone_world[:, binding.root_bone, :3, 3]
-    return CanonicalMotion(root_heads @ _C / binding.rig_scale, expmaps)
+    return CanonicalMotion(root_heads @ _C / binding.rig_scale, expmaps, skeleton, rate_hz)
 
 
 def world_targets_from_canonical(
@@ -434,10 +412,11 @@ def _axis_angle_channels(rotations: np.ndarray, previous: np.ndarray | None) -> 
 
 
 def resample_motion(
-    motion: CanonicalMotion, times: np.ndarray, new_times: np.ndarray
+    motion: CanonicalMotion, times: np.ndarray, new_times: np.ndarray, rate_hz: float
 ) -> CanonicalMotion:
-    """Motion sampled at ``times`` (T,) -> at ``new_times`` (F,), held past the ends:
-    quaternion slerp of every joint's local rotation, linear root position."""
+    """Motion sampled at ``times`` (T,) -> at ``new_times`` (F,), ``rate_hz`` a second,
+    held past the ends: quaternion slerp of every joint's local rotation, linear root
+    position."""
     times = np.asarray(times, dtype=np.float64)
     new_times = np.clip(np.asarray(new_times, dtype=np.float64), times[0], times[-1])
     upper = np.clip(np.searchsorted(times, new_times, side="right"), 1, len(times) - 1)
@@ -449,4 +428,4 @@ def resample_motion(
     )
     root = motion.root_positions
     positions = root[lower] + fraction[:, None] * (root[upper] - root[lower])
-    return CanonicalMotion(positions, quat_to_expmap(blended))
+    return CanonicalMotion(positions, quat_to_expmap(blended), motion.skeleton, rate_hz)

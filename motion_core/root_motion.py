@@ -22,10 +22,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from motion_core.datasets import SUBSAMPLE
 from motion_core.kinematics import forward_kinematics
 from motion_core.rotations import expmap_to_rotmat, rotmat_to_expmap
-from motion_core.skeleton import Skeleton
+from motion_core.skeleton import SUBSAMPLE, Skeleton
 
 CMU_POSITION_SCALE = 70.0  # ASF units -> mm, the factor the CMU offsets carry
 _DELTA_SKELETONS = ("h36m",)

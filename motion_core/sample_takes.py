@@ -12,10 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from motion_core.datasets import MODEL_FPS, SOURCE_FPS
 from motion_core.root_motion import trajectory_to_rows
 from motion_core.rotations import expmap_to_rotmat, rotation_between, rotmat_to_expmap
-from motion_core.skeleton import Skeleton
+from motion_core.skeleton import MODEL_FPS, SOURCE_FPS, Skeleton
 
 
 def _walk_directions(phase: np.ndarray) -> dict[str, tuple[str, np.ndarray]]:

@@ -281,6 +281,21 @@ _CMU_USED = np.array(
 H36M = Skeleton("h36m", _H36M_NAMES, _H36M_PARENTS, _H36M_OFFSETS, _H36M_USED)
 CMU = Skeleton("cmu", _CMU_NAMES, _CMU_PARENTS, _CMU_OFFSETS, _CMU_USED)
 SKELETONS = {"h36m": H36M, "cmu": CMU}
+# Both skeletons' legs, hip to toe: the joints the feet's rules (travel on planted feet,
+# the foot lock, foot sliding) work on, and the foot joints among them.
+LEGS = (("LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase"),
+        ("RightUpLeg", "RightLeg", "RightFoot", "RightToeBase"))
+FOOT_JOINTS = tuple(leg[2] for leg in LEGS) + tuple(leg[3] for leg in LEGS)
+# Real time of one data-set row as the models see it (after the subsampling by 2), by
+# skeleton: the rate lives with the skeleton, apart from the file reader, so the
+# add-on's path never imports the data sets. H3.6M is captured at 50 Hz, so its rows
+# are 25 Hz. The CMU files are the 120 Hz capture: their rows are 60 Hz, not the 25 Hz
+# the published protocol's "40 ms" labels assume (the labels are kept for the tables).
+# Both are checked from the data's gait cycles in tests/test_datasets.py.
+ROW_RATE_HZ = {"h36m": 25.0, "cmu": 60.0}
+SOURCE_FPS = 50  # H3.6M's capture rate
+MODEL_FPS = 25  # its rows after the subsampling
+SUBSAMPLE = SOURCE_FPS // MODEL_FPS  # source frames a row spans
 
 
 def get_skeleton(name: str) -> Skeleton:

@@ -6,11 +6,11 @@ truth; without a model trained for that, the take itself says what else the
 person does from the pose at the cut: the earlier stretches of the history that
 pass closest to the last moments (``history_match``'s match) are moments the
 person was in a like state, and what followed each is a continuation they
-really performed. The best distinct ones (lags at least :data:`MIN_GAP_S` apart,
-so a lag and its neighbour do not play the same motion twice) are the
-variations' sources; each is handed over to after the model's first
-:data:`LEAD_S`, as the default continuation hands over to the best match on a
-repeating take (after ``history_match.HANDOVER_S``).
+really performed. The best distinct ones (lags at least
+``TUNING.variation_gap_seconds`` apart, so a lag and its neighbour do not play the
+same motion twice) are the variations' sources; each is handed over to after the
+model's first ``TUNING.variation_lead_seconds``, as the default continuation hands
+over to the best match (:func:`motion_core.recipe.played_from_lag`).
 
 Measured with ``benchmarks/variations.py`` (dgcn-h36m, H3.6M S5, N = 4, 538
 windows): at 2 s the variations lie 88.0 mm apart (mean pairwise MPJPE), the best
@@ -28,34 +28,26 @@ from __future__ import annotations
 
 import numpy as np
 
-from motion_core.history_match import (
-    MATCH_S,
-    MIN_LOOP_S,
-    continue_history,
-    hand_over_after,
-    match_lag,
-    rows_for,
-)
+from motion_core.history_match import continue_history, match_lag
 from motion_core.kinematics import forward_kinematics
+from motion_core.motion import rows_for
 from motion_core.skeleton import skeleton_for_width
-
-MIN_GAP_S = 0.3  # distinct matches lie at least this far apart
-# The model leads each variation this long: later than the default's hand-over (0.4 s)
-# because a match other than the best fits the cut less well.
-LEAD_S = 1.0
+from motion_core.tuning import TUNING, Tuning
 
 
-def distinct_lags(observed: np.ndarray, rate_hz: float, count: int) -> list[int]:
-    """Up to ``count`` lags (rows back) at which the last :data:`MATCH_S` of the take
-    best repeat, the best first, each at least :data:`MIN_GAP_S` from the others.
-    (T, W) -> [lag, ...].
+def distinct_lags(observed: np.ndarray, rate_hz: float, count: int,
+                  tuning: Tuning = TUNING) -> list[int]:
+    """Up to ``count`` lags (rows back) at which the last ``tuning.match_seconds`` of the
+    take best repeat, the best first, each at least ``tuning.variation_gap_seconds``
+    from the others. (T, W) -> [lag, ...].
 
     Greedy: the best lag of the allowed span is taken and the span around it cut out.
     A span is searched by :func:`history_match.match_lag` on the history cut to the
     rows its lags reach back to (the match itself, the last rows, is the same)."""
     poses = forward_kinematics(observed, skeleton_for_width(observed.shape[-1]), zero_root=True)
-    match_rows, gap = rows_for(MATCH_S, rate_hz), rows_for(MIN_GAP_S, rate_hz)
-    spans = [(rows_for(MIN_LOOP_S, rate_hz), len(poses) - match_rows)]  # (shortest, longest)
+    match_rows = rows_for(tuning.match_seconds, rate_hz)
+    gap = rows_for(tuning.variation_gap_seconds, rate_hz)
+    spans = [(rows_for(tuning.min_loop_seconds, rate_hz), len(poses) - match_rows)]
     chosen = []
     while len(chosen) < count:
         found = [match_lag(poses[-(high + match_rows):], match_rows, low) + (low, high)
@@ -73,13 +65,3 @@ def continue_from_lag(observed: np.ndarray, horizon: int, rate_hz: float, lag: i
     """The take's own continuation played on from the stretch ``lag`` rows back
     (:func:`history_match.continue_history` held to that lag). (T, W) -> (horizon, W)."""
     return continue_history(observed, horizon, rate_hz, lag=lag)
-
-
-def hand_over_to_lag(
-    observed: np.ndarray, predicted: np.ndarray, rate_hz: float, lag: int
-) -> np.ndarray:
-    """A model's prediction for its first :data:`LEAD_S`, crossfaded over
-    :data:`HANDOVER_BLEND_S` into the take's continuation from ``lag`` rows back.
-    (T, W), (H, W) -> (H, W)."""
-    history = continue_from_lag(observed, len(predicted), rate_hz, lag)
-    return hand_over_after(predicted, history, LEAD_S, rate_hz)

@@ -37,7 +37,9 @@ from motion_core.kinematics import (
     local_rotations,
 )
 from motion_core.retarget import ZERO_OFFSET_MM, rotation_part, rotation_to_channels
+from motion_core.root_motion import rows_to_absolute
 from motion_core.rotations import expmap_to_rotmat
+from motion_core.sample_takes import walk_cycle
 from motion_core.skeleton import Skeleton, get_skeleton
 from sample_rigs.poses import rest_expmaps, rest_frame
 
@@ -201,3 +203,17 @@ def key_take(
     key_channels(action, obj, times, channels)
     assign(obj, action)
     return action
+
+
+def walking_rig(
+    seconds: float = 5.0, *, skeleton: str = "h36m", name: str = "Walker",
+    action_name: str = "walk", **rig_options,
+) -> bpy.types.Object:
+    """A generated rig (:func:`build_rig`, ``rig_options`` passed on) keyed with
+    ``seconds`` of the procedural walk (:func:`motion_core.sample_takes.walk_cycle`) at
+    25 rows a second from frame 1: the tests', the demo's and the benchmarks' take."""
+    canonical = get_skeleton(skeleton)
+    obj = build_rig(canonical, name=name, **rig_options)
+    walk = rows_to_absolute(walk_cycle(canonical, seconds), canonical)
+    key_take(obj, walk, action_name=action_name)
+    return obj

@@ -6,6 +6,7 @@ import pytest
 bpy = pytest.importorskip("bpy")
 
 from action_keys import snapshot  # noqa: E402
+from helpers import run_continue  # noqa: E402
 
 from blender_addon import actions, mapping, session  # noqa: E402
 from blender_addon.ghost import GHOST_OF, ghost_of  # noqa: E402
@@ -45,18 +46,11 @@ def world_heads(obj, frame):
     return np.array([tuple(obj.matrix_world @ b.head) for b in obj.pose.bones])
 
 
-def run_operator(scene, model="zero-velocity", horizon=1.0):
-    settings = scene.motion_continuation
-    settings.model = model
-    settings.horizon = horizon
-    return bpy.ops.motion.continue_motion()
-
-
 def test_continue_motion_keeps_the_original_and_adds_a_ghost(scene, walking):
     obj = make_rig(scene, walking)
     original = obj.animation_data.action
     before = snapshot(original, obj)
-    assert run_operator(scene) == {"FINISHED"}
+    assert run_continue(scene) == {"FINISHED"}
     result = obj.animation_data.action
     assert result.name == "walk.continued" and result != original
     after = snapshot(original, obj)
@@ -78,14 +72,14 @@ def test_continue_motion_keeps_the_original_and_adds_a_ghost(scene, walking):
     with session.playing(obj, original):
         np.testing.assert_allclose(world_heads(obj, CUT + 10), truth_heads, atol=1e-6)
     # Re-running replaces, it does not stack.
-    assert run_operator(scene, "constant-velocity") == {"FINISHED"}
+    assert run_continue(scene, "constant-velocity") == {"FINISHED"}
     assert len([a for a in bpy.data.actions if a.name.startswith("walk.continued")]) == 1
     assert len([o for o in bpy.data.objects if o.get(GHOST_OF) == obj]) == 1
 
 
 def test_reported_error_is_the_mpjpe_of_the_two_actions(scene, walking):
     obj = make_rig(scene, walking)
-    assert run_operator(scene, "constant-velocity") == {"FINISHED"}
+    assert run_continue(scene, "constant-velocity") == {"FINISHED"}
     state = obj[session.RESULT]
     reported = np.array(state["error_scene"])
     ghost = ghost_of(obj)
@@ -111,11 +105,11 @@ def test_apply_writes_into_the_original_and_discard_restores(scene, walking):
     obj = make_rig(scene, walking)
     original = obj.animation_data.action
     before = snapshot(original, obj)
-    assert run_operator(scene) == {"FINISHED"}
+    assert run_continue(scene) == {"FINISHED"}
     assert bpy.ops.motion.discard_continuation() == {"FINISHED"}
     assert obj.animation_data.action == original and ghost_of(obj) is None
     assert "walk.continued" not in bpy.data.actions and session.RESULT not in obj
-    assert run_operator(scene, "constant-velocity") == {"FINISHED"}
+    assert run_continue(scene, "constant-velocity") == {"FINISHED"}
     predicted_heads = world_heads(obj, CUT + 20)
     assert bpy.ops.motion.apply_continuation() == {"FINISHED"}
     assert obj.animation_data.action == original
@@ -172,7 +166,7 @@ def test_bad_input_is_refused_and_changes_nothing(scene, walking, tmp_path, prob
     if problem != "bad weights":  # the operator reports the same refusal
         scene.frame_set(cut)
         with pytest.raises(RuntimeError, match=expected):
-            run_operator(scene, "constant-velocity")
+            run_continue(scene, "constant-velocity")
         assert scene_state(obj) == before
 
 
@@ -188,7 +182,7 @@ def test_every_operator_is_undoable_and_headless_undo_is_checked_where_it_exists
         )
     obj = make_rig(scene, walking)
     original = obj.animation_data.action
-    run_operator(scene)
+    run_continue(scene)
     bpy.ops.ed.undo()
     assert obj.animation_data.action == original and ghost_of(obj) is None
 
@@ -215,6 +209,7 @@ def test_long_horizons_key_every_frame_to_the_end(scene, walking):
     )
 
 
+@pytest.mark.slow
 def test_the_shipped_model_beats_zero_velocity_at_400_ms_on_8_s5_windows(scene, data_root):
     from motion_core import protocol, runtime
 

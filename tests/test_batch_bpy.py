@@ -20,7 +20,7 @@ from motion_core.runtime.weights import load_weights  # noqa: E402
 from motion_core.sample_takes import walk_cycle  # noqa: E402
 from motion_core.skeleton import CMU, H36M  # noqa: E402
 from sample_rigs.bvh import write_bvh  # noqa: E402
-from sample_rigs.rigs import build_rig, key_take  # noqa: E402
+from sample_rigs.rigs import walking_rig  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -31,8 +31,7 @@ def walk_blend(path: Path, text_on_load: str | None = None) -> Path:
     bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene
     scene.render.fps = 25
-    obj = build_rig("h36m", name="Walker")
-    key_take(obj, rows_to_absolute(walk_cycle(H36M, 5.0), H36M), action_name="walk")
+    walking_rig(5.0)
     if text_on_load:
         text = bpy.data.texts.new("on_load.py")
         text.write(text_on_load)
@@ -79,6 +78,7 @@ def test_scripts_in_a_blend_never_run(tmp_path):
     assert not bpy.context.preferences.filepaths.use_scripts_auto_execute
 
 
+@pytest.mark.slow
 def test_built_zip_installs_runs_and_uninstalls(tmp_path):
     """Build the zip, install it as an extension into a fresh bpy in its own process
     (HOME in a temporary folder), enable it, continue a generated rig, remove it."""
@@ -113,14 +113,10 @@ assert addon_utils.check(name)[1], "not enabled"
 import motion_core
 assert "vendor" in motion_core.__file__, motion_core.__file__
 sys.path.insert(0, {str(ROOT)!r})  # the sample rig generator only, for a take to continue
-from sample_rigs.rigs import build_rig, key_take
-from motion_core.root_motion import rows_to_absolute
-from motion_core.sample_takes import walk_cycle
-from motion_core.skeleton import H36M
+from sample_rigs.rigs import walking_rig
 scene = bpy.context.scene
 scene.render.fps = 25
-obj = build_rig("h36m", name="Walker")
-key_take(obj, rows_to_absolute(walk_cycle(H36M, 4.0), H36M), action_name="walk")
+obj = walking_rig(4.0)
 bpy.context.view_layer.objects.active = obj
 scene.frame_set(60)
 scene.motion_continuation.model = "zero-velocity"
@@ -169,6 +165,7 @@ print("INSTALL-OK")
     assert "INSTALL-OK" in result.stdout, result.stdout[-3000:] + result.stderr[-3000:]
 
 
+@pytest.mark.slow
 def test_demo_continues_the_generated_walk(tmp_path, capsys):
     from motion_cli import demo
 
@@ -281,8 +278,8 @@ def test_a_long_bvh_is_read_only_around_the_cut_at_its_own_frames(tmp_path):
 def test_nan_keys_after_the_cut_give_null_errors_and_gaps(tmp_path):
     bpy.ops.wm.read_factory_settings(use_empty=True)
     bpy.context.scene.render.fps = 25
-    obj = build_rig("h36m", name="Walker")
-    action = key_take(obj, rows_to_absolute(walk_cycle(H36M, 5.0), H36M), action_name="walk")
+    obj = walking_rig(5.0)
+    action = obj.animation_data.action
     cut, spoilt = 75, [79, 80]  # keys at every frame from 1: key i is frame i + 1
     for curve in fcurves_of(action, obj):
         if "Hips" in curve.data_path and curve.data_path.endswith("location"):

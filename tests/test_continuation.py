@@ -1,31 +1,31 @@
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation, Slerp
 
-from motion_core import continuation, datasets, runtime
+from motion_core import datasets, runtime
 from motion_core.continuation import (
-    CONTACT_MM,
-    FEET,
-    HOLD_Z,
-    LATE_HANDOVER_S,
-    RAMP_CHOICES_SECONDS,
-    TURN_FADE_SECONDS,
     ContinuationError,
     ContinuationSettings,
     Trust,
-    blend_seam,
     continue_motion,
-    continue_root,
-    toward_pose,
-    trust_ramp,
 )
-from motion_core.history_match import HANDOVER_S
 from motion_core.kinematics import forward_kinematics
-from motion_core.retarget import CanonicalMotion
+from motion_core.model_edge import model_input
+from motion_core.motion import CanonicalMotion
+from motion_core.recipe import BEST_MATCH, FULL_TRUST, MODEL_ALONE, OWN_CYCLE, Options, decide
 from motion_core.root_motion import heading, rows_to_absolute, yaw_matrix
+from motion_core.root_travel import continue_root
 from motion_core.rotations import expmap_make_continuous, expmap_to_rotmat, geodesic_angle
 from motion_core.sample_takes import walk_cycle
-from motion_core.skeleton import CMU, H36M
+from motion_core.seam import blend_seam, toward_pose, trust_ramp
+from motion_core.self_check import check_on_take
+from motion_core.skeleton import CMU, FOOT_JOINTS, H36M
+from motion_core.tuning import TUNING
+
+CONTACT_MM, HOLD_Z = TUNING.travel_contact_mm, TUNING.hold_z
+RAMP_CHOICES_SECONDS, TURN_FADE_SECONDS = TUNING.ramp_choices_seconds, TUNING.turn_fade_seconds
 
 
 def turning_path(frames=60, turn_per_frame=0.02, speed=40.0):
@@ -38,7 +38,7 @@ def turning_path(frames=60, turn_per_frame=0.02, speed=40.0):
 
 def walk_motion(skeleton, seconds=4.0, fps=25.0) -> CanonicalMotion:
     rows = walk_cycle(skeleton, seconds, fps)
-    return CanonicalMotion.from_frames(rows_to_absolute(rows, skeleton))
+    return CanonicalMotion.from_frames(rows_to_absolute(rows, skeleton), skeleton, fps)
 
 
 def test_heading_of_a_yaw():
@@ -116,7 +116,7 @@ def turning_walk(skeleton, lifted_mm=0.0, still_legs=False):
     positions[45:, 1] += lifted_mm
     expmaps = np.repeat(motion.expmaps[:1], 100, 0) if still_legs else motion.expmaps.copy()
     expmaps[:, 0] = Rotation.from_matrix(rotations).as_rotvec() * -1  # column form -> data's
-    return CanonicalMotion(positions[:50], expmaps[:50])
+    return replace(motion, root_positions=positions, expmaps=expmaps)[:50]
 
 
 @pytest.mark.parametrize("skeleton", [H36M, CMU])
@@ -124,7 +124,7 @@ def test_a_turning_walk_in_flight_keeps_its_speed_and_turn(skeleton):
     # No foot near the floor at the cut (the body is lifted clear): the root keeps the
     # ground speed and the turn it had.
     history = turning_walk(skeleton, lifted_mm=2 * CONTACT_MM + 300.0)
-    result = continue_motion(history, runtime.load("zero-velocity"), 25, blend_rows=0, rate_hz=25.0)
+    result = continue_motion(history, runtime.load("zero-velocity"), 25, blend_rows=0)
     got = result.motion
     assert len(got) == 26 and result.model == "zero-velocity"
     np.testing.assert_allclose(got.expmaps[0], history.expmaps[-1], atol=1e-12)  # row 0: the cut
@@ -142,13 +142,12 @@ def test_legs_held_still_keep_their_planted_foot_where_it_is(skeleton):
     # that do not move do not travel - the planted foot stays put instead of skating on
     # at the speed the root had.
     history = turning_walk(skeleton, still_legs=True)
-    got = continue_motion(history, runtime.load("zero-velocity"), 25, blend_rows=0,
-                          rate_hz=25.0).motion
+    got = continue_motion(history, runtime.load("zero-velocity"), 25, blend_rows=0).motion
     root = expmap_to_rotmat(got.expmaps[:, 0]).swapaxes(-1, -2)
     np.testing.assert_allclose(
         np.unwrap(heading(root)), 0.02 * 49 + faded_turn(0.02, np.arange(26)), atol=1e-9
     )
-    feet = [skeleton.index(name) for name in FEET]
+    feet = [skeleton.index(name) for name in FOOT_JOINTS]
     world = forward_kinematics(got.frames, skeleton)[:, feet]  # absolute root
     drift = np.linalg.norm(world[:, :, [0, 2]] - world[:1, :, [0, 2]], axis=-1).max(0)  # (F,)
     assert drift.min() < 1e-6  # one foot joint carries the body and stays where it was
@@ -178,10 +177,10 @@ def test_joints_far_outside_training_are_held_and_named():
     expmaps = motion.expmaps.copy()
     expmaps[:, toe] = 0.0
     expmaps[:, toe, 0] = mean[column] + 3 * HOLD_Z * std[column]  # a rig convention, static
-    history = CanonicalMotion(motion.root_positions[:120], expmaps[:120])
-    plain = CanonicalMotion(motion.root_positions[:120], motion.expmaps[:120])
-    result = continue_motion(history, predictor, 30, rate_hz=60.0)
-    before = continue_motion(plain, predictor, 30, rate_hz=60.0).held_joints
+    history = replace(motion, expmaps=expmaps)[:120]
+    plain = motion[:120]
+    result = continue_motion(history, predictor, 30)
+    before = continue_motion(plain, predictor, 30).held_joints
     assert set(result.held_joints) - set(before) == {"LeftToeBase"}
     assert any("LeftToeBase" in w for w in result.warnings)
     np.testing.assert_allclose(  # the take's own pose, as a rotation
@@ -215,7 +214,7 @@ def test_settings_take_a_whole_float_cut():
 
 def test_sixty_seconds_stay_physical():
     motion = walk_motion(H36M)
-    history = CanonicalMotion(motion.root_positions[:50], motion.expmaps[:50])
+    history = motion[:50]
     for name in ("dgcn-h36m", "constant-velocity"):
         result = continue_motion(history, runtime.load(name), 60 * 25)
         heights = result.motion.root_positions[:, 1]
@@ -234,7 +233,7 @@ def test_a_model_that_does_not_predict_the_root_keeps_its_tilt_and_height():
     expmaps[:, 0] = Rotation.from_matrix(root.swapaxes(-1, -2)).as_rotvec()  # data's form
     positions = motion.root_positions[:50].copy()
     positions[-10:, 1] -= np.arange(1, 11) * 5.0  # and sinking
-    history = CanonicalMotion(positions, expmaps)
+    history = CanonicalMotion(positions, expmaps, H36M, 25.0)
     for name in ("zero-velocity", "dgcn-h36m"):
         predictor = runtime.load(name)
         assert not predictor.predicts_root
@@ -249,7 +248,7 @@ def test_a_model_that_does_not_predict_the_root_keeps_its_tilt_and_height():
 
 def test_a_repeating_take_goes_on_with_its_own_cycle():
     motion = walk_motion(H36M, seconds=8.0)
-    history = CanonicalMotion(motion.root_positions[:50], motion.expmaps[:50])
+    history = motion[:50]
     predictor = runtime.load("dgcn-h36m")
 
     def speed(m: CanonicalMotion) -> float:  # mean joint speed, root zeroed, mm a row
@@ -259,22 +258,21 @@ def test_a_repeating_take_goes_on_with_its_own_cycle():
     observed = speed(history)
     handed = continue_motion(history, predictor, 100)
     plain = continue_motion(history, predictor, 100, long_method="model", self_check=False)
-    assert "own cycle" in handed.method and plain.method.split(",")[0] == "dgcn-h36m"
-    assert "cycle" not in plain.method
-    assert "check" not in handed.method  # a take that hands over to its cycle is not damped
+    assert handed.recipe.plays_on == OWN_CYCLE and plain.model == "dgcn-h36m"
+    assert plain.recipe.plays_on == MODEL_ALONE
+    # a take that hands over to its cycle is not damped
+    assert not handed.recipe.check_on_take and handed.trust == FULL_TRUST
     late = slice(50, None)  # 2-4 s
-    assert speed(CanonicalMotion(handed.motion.root_positions[late],
-                                 handed.motion.expmaps[late])) > 0.7 * observed
-    lead = int(HANDOVER_S * 25)  # the model's own rows, before the hand-over
+    assert speed(handed.motion[late]) > 0.7 * observed
+    lead = int(TUNING.cycle_lead_seconds * 25)  # the model's own rows, before the hand-over
     np.testing.assert_allclose(handed.motion.expmaps[:lead], plain.motion.expmaps[:lead])
     short = continue_motion(history, predictor, lead)  # within the model's lead: the model
-    assert short.method in ("dgcn-h36m", "dgcn-h36m, planted feet held")
+    assert short.recipe.plays_on == MODEL_ALONE and short.trust.level == 1.0
 
 
 def test_a_motionless_take_stays_still_once_the_models_drift_is_removed():
     motion = walk_motion(H36M)
-    still = CanonicalMotion(np.repeat(motion.root_positions[30:31], 50, 0),
-                            np.repeat(motion.expmaps[30:31], 50, 0))
+    still = motion.with_frames(np.repeat(motion.frames[30:31], 50, 0))
     predictor = runtime.load("dgcn-h36m")
 
     def moved(result) -> float:  # largest joint rotation away from the held pose (rad)
@@ -287,9 +285,10 @@ def test_a_motionless_take_stays_still_once_the_models_drift_is_removed():
 
 def test_a_baseline_stays_itself_past_the_models_lead():
     motion = walk_motion(H36M, seconds=8.0)  # a take that repeats
-    history = CanonicalMotion(motion.root_positions[:100], motion.expmaps[:100])
+    history = motion[:100]
     held = continue_motion(history, runtime.load("zero-velocity"), 50, blend_rows=0)
-    assert held.method == "zero-velocity"
+    assert held.model == "zero-velocity" and not held.history_plays_on
+    assert not held.recipe.check_on_take and not held.recipe.lock_feet
     np.testing.assert_allclose(
         held.motion.expmaps[:, 1:], history.expmaps[-1:, 1:].repeat(51, 0), atol=1e-12
     )
@@ -324,8 +323,7 @@ def test_a_model_that_loses_to_holding_on_the_take_is_damped_towards_the_pose():
     # A motionless take and the model's drift kept: on every earlier moment of the take
     # holding the pose is exact and the model drifts, so the check trusts it not at all.
     motion = walk_motion(H36M)
-    still = CanonicalMotion(np.repeat(motion.root_positions[30:31], 75, 0),
-                            np.repeat(motion.expmaps[30:31], 75, 0))
+    still = motion.with_frames(np.repeat(motion.frames[30:31], 75, 0))
     predictor = runtime.load("dgcn-h36m")
 
     def moved(result, rows) -> float:  # largest joint rotation away from the held pose
@@ -338,26 +336,32 @@ def test_a_model_that_loses_to_holding_on_the_take_is_damped_towards_the_pose():
     unchecked = continue_motion(still, predictor, 50, self_check=False, **alone)
     # Holding is exact from the first moment, so the check also picks the quickest ramp.
     after_ramp = slice(int(RAMP_CHOICES_SECONDS[0] * 25) + 1, None)
-    assert f", 0% of the way from the pose after {RAMP_CHOICES_SECONDS[0]:g} s" in checked.method
+    assert checked.trust == (0.0, RAMP_CHOICES_SECONDS[0])
     assert moved(checked, after_ramp) < 1e-6 < 0.05 < moved(unchecked, after_ramp)
-    assert "check" not in unchecked.method
+    assert unchecked.trust == FULL_TRUST and not unchecked.recipe.check_on_take
     baseline = continue_motion(still, runtime.load("constant-velocity"), 50)
-    assert baseline.method == "constant-velocity"  # a baseline stays itself
+    assert not baseline.recipe.check_on_take  # a baseline stays itself
+    assert baseline.trust == FULL_TRUST and not baseline.recipe.mirror
 
 
-def test_of_the_choices_as_good_as_the_best_the_check_keeps_least_of_the_model(monkeypatch):
+def test_of_the_choices_as_good_as_the_best_the_check_keeps_least_of_the_model():
     # A walk the model continues far better than holding does: the check trusts it in
     # full; were every choice counted as good as the best, the pose would win at once.
     motion = walk_motion(H36M, seconds=6.0)
-    history = CanonicalMotion(motion.root_positions[:125], motion.expmaps[:125])
+    history = motion[:125]
     predictor = runtime.load("dgcn-h36m")
 
-    def method(margin: float) -> str:
-        monkeypatch.setattr(continuation, "CHECK_MARGIN", margin)
-        return continue_motion(history, predictor, 25, long_method="model", root="in_place").method
+    take = model_input(history, predictor)
+    recipe = decide(Options(25, long_method="model", root="in_place"), predictor, take.history)
+    assert recipe.check_on_take
 
-    assert "of the way from the pose" not in method(continuation.CHECK_MARGIN)
-    assert f", 0% of the way from the pose after {RAMP_CHOICES_SECONDS[0]:g} s" in method(1e9)
+    def trust(margin: float):
+        return check_on_take(take, predictor, recipe, replace(TUNING, check_margin=margin))
+
+    assert trust(TUNING.check_margin) == FULL_TRUST
+    assert trust(1e9) == (0.0, RAMP_CHOICES_SECONDS[0])
+    assert continue_motion(history, predictor, 25, long_method="model",
+                           root="in_place").trust == FULL_TRUST
 
 
 def test_a_real_walk_continued_travels_at_the_pace_its_feet_set(data_root):
@@ -373,9 +377,9 @@ def test_a_real_walk_continued_travels_at_the_pace_its_feet_set(data_root):
     ratios = []
     for cut in range(100, len(rows) - 100, 75):
         absolute = rows_to_absolute(rows[cut - 100 : cut + 101], H36M)
-        history = CanonicalMotion.from_frames(absolute[:100])
+        history = CanonicalMotion.from_frames(absolute[:100], H36M, 25.0)
         result = continue_motion(history, predictor, 100)
-        if "own cycle" not in result.method:  # where the walk turns it does not repeat
+        if result.recipe.plays_on != OWN_CYCLE:  # where the walk turns it does not repeat
             continue
         got = result.motion
         ratios.append(ground_speed(got.root_positions[25:]) / ground_speed(absolute[124:, :3]))
@@ -394,19 +398,19 @@ def test_a_take_that_does_not_repeat_plays_on_from_its_best_match_after_the_mode
 
     checked = 0
     for cut in range(100, len(rows) - 100, 100):
-        history = CanonicalMotion.from_frames(rows_to_absolute(rows[cut - 100 : cut], H36M))
+        history = CanonicalMotion.from_frames(rows_to_absolute(rows[cut - 100 : cut], H36M),
+                                              H36M, 25.0)
         default = continue_motion(history, predictor, 100)
-        if "own cycle" in default.method:  # this stretch repeats: the 0.4 s hand-over
+        if default.recipe.plays_on == OWN_CYCLE:  # this stretch repeats: the 0.4 s hand-over
             continue
-        assert "best-matching moment of the take from 1 s" in default.method
+        assert default.recipe.plays_on == BEST_MATCH and default.recipe.lead_seconds == 1.0
         alone = continue_motion(history, predictor, 100, long_method="model", self_check=False)
-        lead = int(LATE_HANDOVER_S * 25)  # the model's own rows, before the hand-over
+        lead = int(TUNING.late_lead_seconds * 25)  # the model's own rows, before the hand-over
         np.testing.assert_allclose(default.motion.expmaps[:lead], alone.motion.expmaps[:lead])
         late = slice(50, None)  # 2-4 s
-        moving = [speed(CanonicalMotion(m.root_positions[late], m.expmaps[late]))
-                  for m in (default.motion, alone.motion)]
+        moving = [speed(m[late]) for m in (default.motion, alone.motion)]
         assert moving[0] > 2 * moving[1]
         short = continue_motion(history, predictor, lead)  # within the lead: the model alone
-        assert "best-matching" not in short.method
+        assert short.recipe.plays_on == MODEL_ALONE
         checked += 1
     assert checked >= 3

@@ -2,7 +2,6 @@ import numpy as np
 import pytest
 
 from motion_core.foot_lock import (
-    PLANTED_SPEED_MM_S,
     lock_planted_feet,
     pin_offsets,
     two_bone_ik,
@@ -11,6 +10,7 @@ from motion_core.kinematics import forward_kinematics
 from motion_core.periodicity import local_floor
 from motion_core.rotations import expmap_to_rotmat
 from motion_core.skeleton import get_skeleton
+from motion_core.tuning import TUNING
 
 RATE = 25.0
 LEG_JOINTS = ("UpLeg", "Leg", "Foot", "ToeBase")
@@ -106,7 +106,7 @@ def _ground_slide(positions, joint):
 def test_skating_feet_are_held_still_and_nothing_else_moves(skeleton_name):
     skeleton, rows = _gliding_stance(skeleton_name)
     before = forward_kinematics(rows, skeleton)
-    locked = lock_planted_feet(rows, skeleton, contact_mm=20.0, rate_hz=RATE)
+    locked = lock_planted_feet(rows, skeleton, rate_hz=RATE)
     after = forward_kinematics(locked, skeleton)
     np.testing.assert_array_equal(locked[0], rows[0])  # the cut is the observed pose
     for side in ("Left", "Right"):
@@ -123,7 +123,7 @@ def test_skating_feet_are_held_still_and_nothing_else_moves(skeleton_name):
     others = np.setdiff1d(np.arange(skeleton.frame_width), leg_columns)
     np.testing.assert_array_equal(locked[:, others], rows[:, others])
     # A leg kept at the take's pose is not bent.
-    held = lock_planted_feet(rows, skeleton, 20.0, RATE, held=[skeleton.index("LeftLeg")])
+    held = lock_planted_feet(rows, skeleton, RATE, held=[skeleton.index("LeftLeg")])
     left = [3 + 3 * skeleton.index("Left" + n) + k for n in LEG_JOINTS for k in range(3)]
     np.testing.assert_array_equal(held[:, left], rows[:, left])
 
@@ -132,7 +132,7 @@ def test_a_toe_stays_where_it_was_while_the_foot_turns_on_it():
     skeleton, rows = _gliding_stance("h36m", frames=30, speed_mm_s=0.0)
     rows[:, 4 + 3 * skeleton.index("LeftFoot")] = np.linspace(0, 0.4, 30)  # the foot yaws
     before = forward_kinematics(rows, skeleton)
-    after = forward_kinematics(lock_planted_feet(rows, skeleton, 20.0, RATE), skeleton)
+    after = forward_kinematics(lock_planted_feet(rows, skeleton, RATE), skeleton)
     toe, ankle = skeleton.index("LeftToeBase"), skeleton.index("LeftFoot")
     assert _ground_slide(after, toe) < 1.0 < 20.0 < _ground_slide(before, toe)
     np.testing.assert_allclose(after[:, ankle], before[:, ankle], atol=1e-6)
@@ -155,7 +155,7 @@ def test_a_toe_stays_while_its_heel_lifts_and_lets_go_where_the_foot_cannot_reac
     leg_pitch = forward_kinematics(rows, skeleton)
     rows[:, 3 + 3 * ankle] = 0.5 * pitch  # half the pitch the toe needs: it slides
     before = forward_kinematics(rows, skeleton)
-    after = forward_kinematics(lock_planted_feet(rows, skeleton, 20.0, RATE), skeleton)
+    after = forward_kinematics(lock_planted_feet(rows, skeleton, RATE), skeleton)
     np.testing.assert_allclose(leg_pitch[:, ankle], before[:, ankle])
     held = before[:, toe, 1] - before[0, toe, 1] <= 20.0  # frames the toe counts as down
     assert held[:5].all()
@@ -166,21 +166,21 @@ def test_a_toe_stays_while_its_heel_lifts_and_lets_go_where_the_foot_cannot_reac
 
 
 def test_a_swing_is_left_alone_and_a_longer_horizon_keeps_the_frames_before_it():
-    skeleton, rows = _gliding_stance("h36m", speed_mm_s=3 * PLANTED_SPEED_MM_S)
-    np.testing.assert_array_equal(lock_planted_feet(rows, skeleton, 20.0, RATE), rows)
+    skeleton, rows = _gliding_stance("h36m", speed_mm_s=3 * TUNING.planted_speed_mm_s)
+    np.testing.assert_array_equal(lock_planted_feet(rows, skeleton, RATE), rows)
     skeleton, rows = _gliding_stance("h36m", frames=60)
     rows[30:, 1] -= np.linspace(0, 200, 30)  # later the body sinks: a lower floor later on
     rows[30:, 3 + 3 * skeleton.index("LeftUpLeg")] += np.linspace(0, -0.6, 30)  # a step
-    whole = lock_planted_feet(rows, skeleton, 20.0, RATE)
-    np.testing.assert_allclose(lock_planted_feet(rows[:40], skeleton, 20.0, RATE), whole[:40])
+    whole = lock_planted_feet(rows, skeleton, RATE)
+    np.testing.assert_allclose(lock_planted_feet(rows[:40], skeleton, RATE), whole[:40])
 
 
 def test_a_foot_in_the_air_at_the_cut_is_not_planted_where_the_history_shows_the_floor():
     skeleton, rows = _gliding_stance("h36m", frames=50, speed_mm_s=100.0)
     rows[25:, 1] += 150.0  # lifted from the cut on (a jump's rise)
-    future = lock_planted_feet(rows, skeleton, 20.0, RATE, fixed_rows=26)
+    future = lock_planted_feet(rows, skeleton, RATE, fixed_rows=26)
     np.testing.assert_array_equal(future, rows)  # nothing is within 2 cm of that floor
-    alone = lock_planted_feet(rows[25:], skeleton, 20.0, RATE)  # without the history
+    alone = lock_planted_feet(rows[25:], skeleton, RATE)  # without the history
     assert not np.array_equal(alone, rows[25:])
 
 
@@ -221,7 +221,7 @@ def test_a_toe_left_behind_lets_go_instead_of_turning_the_foot_around():
     before = forward_kinematics(rows, skeleton)
     assert (before[:, ankle, 1] - before[0, ankle, 1]).max() > 40.0  # the heel is up
     assert np.abs(before[:, toe, 1] - floor).max() < 5.0  # the toe is down
-    after = forward_kinematics(lock_planted_feet(rows, skeleton, 20.0, RATE), skeleton)
+    after = forward_kinematics(lock_planted_feet(rows, skeleton, RATE), skeleton)
     foot_before = _unit(before[:, toe] - before[:, ankle])
     foot_after = _unit(after[:, toe] - after[:, ankle])
     turned = np.degrees(np.arccos(np.clip(np.sum(foot_before * foot_after, -1), -1, 1)))

@@ -19,9 +19,9 @@ from blender_addon.ghost import COLLECTION, GHOST_OF, ensure_ghost, ghost_of  # 
 from motion_core.continuation import ContinuationSettings  # noqa: E402
 from motion_core.root_motion import rows_to_absolute  # noqa: E402
 from motion_core.sample_takes import walk_cycle  # noqa: E402
-from motion_core.skeleton import CMU, H36M  # noqa: E402
+from motion_core.skeleton import CMU  # noqa: E402
 from sample_rigs.bvh import write_bvh  # noqa: E402
-from sample_rigs.rigs import build_rig, key_take  # noqa: E402
+from sample_rigs.rigs import walking_rig  # noqa: E402
 
 CUT = 76  # scene frame, 25 fps: 3 s of history
 AFTER = np.arange(CUT + 1, CUT + 26)  # the second after the cut
@@ -40,9 +40,7 @@ def scene():
 
 
 def walker(rotation_mode="QUATERNION") -> bpy.types.Object:
-    obj = build_rig("h36m", name="Walker", rotation_mode=rotation_mode)
-    key_take(obj, rows_to_absolute(walk_cycle(H36M, seconds=5.0), H36M), action_name="walk")
-    return obj
+    return walking_rig(5.0, rotation_mode=rotation_mode)
 
 
 def continue_take(obj, scene, model="zero-velocity"):

@@ -1,8 +1,9 @@
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from motion_core.history_match import (
-    PERIOD_MIN_CORRELATION,
     continue_history,
     hand_over,
     history_match,
@@ -14,6 +15,12 @@ from motion_core.periodicity import dominant_period, lag_correlation
 from motion_core.root_motion import rows_to_trajectory, trajectory_to_rows, yaw_matrix
 from motion_core.rotations import expmap_to_rotmat, geodesic_angle
 from motion_core.skeleton import get_skeleton
+from motion_core.tuning import TUNING
+
+
+def blend_over(seconds: float):
+    """The tuning table with the played history's seam blended over ``seconds``."""
+    return replace(TUNING, history_blend_seconds=seconds)
 
 PERIOD = 28  # rows of one cycle
 RATE = 25.0
@@ -92,8 +99,8 @@ def test_the_seam_is_blended_and_the_blend_fades():
     observed = rows[:50].copy()
     bent = 6 + 3 * 7  # a knee's exponential map
     observed[-1, bent : bent + 3] += [0.3, 0.0, 0.0]
-    blended = continue_history(observed, 30, RATE, blend_s=0.2)  # 5 rows
-    raw = continue_history(observed, 30, RATE, blend_s=0.0)
+    blended = continue_history(observed, 30, RATE, tuning=blend_over(0.2))  # 5 rows
+    raw = continue_history(observed, 30, RATE, tuning=blend_over(0.0))
     last = _joint_rotations(observed[-1])
     natural_step = geodesic_angle(_joint_rotations(truth[0]), _joint_rotations(rows[49]))
     jump_blended = geodesic_angle(_joint_rotations(blended[0]), last)
@@ -105,7 +112,7 @@ def test_the_seam_is_blended_and_the_blend_fades():
     played = slice(5, PERIOD - 1)
     faded = geodesic_angle(_joint_rotations(blended[played]), _joint_rotations(truth[played]))
     assert faded.max() < 1e-9
-    np.testing.assert_array_equal(raw, continue_history(observed, 30, RATE, blend_s=0.0))
+    np.testing.assert_array_equal(raw, continue_history(observed, 30, RATE, tuning=blend_over(0.0)))
 
 
 def test_match_lag_finds_the_repeat_and_refuses_a_short_history():
@@ -158,8 +165,8 @@ def test_hand_over_crossfades_rotations_and_positions():
 def test_the_root_height_is_blended_at_the_seam_too():
     rows = walking_rows("cmu", 50)
     rows[-1, 1] += 50.0 / 70.0  # the last observed root 50 mm higher (CMU's ASF units)
-    height = 70.0 * continue_history(rows, 10, RATE, blend_s=0.2)[:, 1]
-    unblended = 70.0 * continue_history(rows, 10, RATE, blend_s=0.0)[:, 1]
+    height = 70.0 * continue_history(rows, 10, RATE, tuning=blend_over(0.2))[:, 1]
+    unblended = 70.0 * continue_history(rows, 10, RATE, tuning=blend_over(0.0))[:, 1]
     truth = 70.0 * walking_rows("cmu", 60)[50:, 1]
     assert abs(height[0] - truth[0] - 50.0) < 1.0 and abs(unblended[0] - truth[0]) < 1e-6
     np.testing.assert_allclose(height[5:9], truth[5:9], atol=1e-6)
@@ -178,6 +185,6 @@ def test_a_loosely_held_cycle_does_not_count_as_periodic():
     for rows in (clean, noisy):
         poses = forward_kinematics(rows, skeleton, zero_root=True).reshape(60, -1)
         correlations.append(lag_correlation(poses)[PERIOD - 1 : PERIOD + 2].max())
-    assert correlations[0] > 0.9 and 0.5 < correlations[1] < PERIOD_MIN_CORRELATION
+    assert correlations[0] > 0.9 and 0.5 < correlations[1] < TUNING.period_min_correlation
     assert is_periodic(clean, RATE)
     assert not is_periodic(noisy, RATE)

@@ -6,7 +6,7 @@ from motion_core import datasets, runtime
 from motion_core.continuation import continue_motion
 from motion_core.kinematics import forward_kinematics
 from motion_core.mirror import counterpart_name, counterparts, halfway_rows, mirrored_rows
-from motion_core.retarget import CanonicalMotion
+from motion_core.motion import CanonicalMotion
 from motion_core.root_motion import rows_to_absolute
 from motion_core.skeleton import CMU, H36M
 
@@ -84,10 +84,10 @@ def test_the_mirror_of_a_take_continues_as_the_mirror_of_its_continuation(data_r
     absolute = rows_to_absolute(rows[200:260], skeleton)
     predictor = runtime.load(model)
     options = dict(root="in_place", self_check=False, long_method="model")
-    got = continue_motion(CanonicalMotion.from_frames(mirrored_rows(absolute, skeleton)),
+    take = CanonicalMotion.from_frames(absolute, skeleton, predictor.rate_hz)
+    got = continue_motion(take.with_frames(mirrored_rows(absolute, skeleton)),
                           predictor, 25, **options).motion.frames
-    expected = mirrored_rows(
-        continue_motion(CanonicalMotion.from_frames(absolute), predictor, 25, **options)
-        .motion.frames, skeleton)
+    expected = mirrored_rows(continue_motion(take, predictor, 25, **options).motion.frames,
+                             skeleton)
     positions = [forward_kinematics(f, skeleton, zero_root=True) for f in (got, expected)]
     np.testing.assert_allclose(positions[0], positions[1], atol=1e-3)  # mm

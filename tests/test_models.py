@@ -141,6 +141,7 @@ def test_d_loss_is_eq_3_21():
     assert float(got) == pytest.approx(expected)
 
 
+@pytest.mark.slow
 def test_cha_overfits_one_batch():
     torch.manual_seed(0)
     model = CHA("h36m", **TINY_CHA)
@@ -273,6 +274,7 @@ def test_3d_predictor_returns_every_joint_with_duplicates_copied():
 
 
 # ---- training ------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["cha", "dgcn"])
 def test_training_resumes_exactly(kind, tmp_path):
     cfg = tiny_config(kind)

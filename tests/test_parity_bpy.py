@@ -17,12 +17,14 @@ bpy = pytest.importorskip("bpy")
 
 from blender_addon import rig, session  # noqa: E402
 from motion_core import datasets, runtime  # noqa: E402
-from motion_core.continuation import HISTORY_SECONDS, continue_motion  # noqa: E402
-from motion_core.retarget import CanonicalMotion, resample_motion  # noqa: E402
+from motion_core.continuation import continue_motion  # noqa: E402
+from motion_core.motion import CanonicalMotion  # noqa: E402
+from motion_core.retarget import resample_motion  # noqa: E402
 from motion_core.root_motion import rows_to_absolute  # noqa: E402
 from motion_core.rotations import expmap_to_rotmat, geodesic_angle  # noqa: E402
 from motion_core.skeleton import get_skeleton  # noqa: E402
 from motion_core.timing import ModelClock  # noqa: E402
+from motion_core.tuning import TUNING  # noqa: E402
 from sample_rigs.rigs import build_rig, key_take  # noqa: E402
 
 TOLERANCE_RAD = 1e-4
@@ -59,7 +61,7 @@ def test_continue_motion_reads_back_as_the_runtime_prediction(
     obj = build_rig(skeleton, rest=rest, rotation_mode=mode, name="Parity")
     stretch(obj, factor)
     key_take(obj, frames, start_frame=1, frame_step=clock.frames_per_row)
-    count = clock.rows_in(HISTORY_SECONDS)
+    count = clock.rows_in(TUNING.history_seconds)
     # The cut on a key that is also a whole frame, with a full history before it.
     cut_row = next(r for r in range(count, 300) if abs(r * clock.frames_per_row % 1) < 1e-9)
     cut = int(round(1 + cut_row * clock.frames_per_row))
@@ -74,15 +76,15 @@ def test_continue_motion_reads_back_as_the_runtime_prediction(
         )
 
     if factor == 1.0:
-        data_rows = CanonicalMotion.from_frames(frames[cut_row - len(read) + 1 : cut_row + 1])
+        data_rows = read.with_frames(frames[cut_row - len(read) + 1 : cut_row + 1])
         assert angle(read, data_rows).max() < TOLERANCE_RAD
     result = session.continue_armature(obj, scene, settings)
     expected = continue_motion(
         read, predictor, clock.rows_in(1.0),
-        blend_rows=int(round(settings.blend_seconds * clock.rate_hz)), rate_hz=clock.rate_hz,
+        blend_rows=read.rows_for(settings.blend_seconds, at_least=0),
     ).motion
     keyed = result.frames
-    read_back = rig.read_motion(obj, plan.binding, keyed, scene)
-    wanted = resample_motion(expected, np.arange(len(expected)), clock.rows_at(cut, keyed))
+    read_back = rig.read_motion(obj, plan.binding, keyed, fps, scene)
+    wanted = resample_motion(expected, np.arange(len(expected)), clock.rows_at(cut, keyed), fps)
     error = angle(read_back, wanted)
     assert error.max() < TOLERANCE_RAD, (error.max(), keyed[np.argmax(error.max(-1))])

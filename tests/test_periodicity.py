@@ -2,12 +2,12 @@ import numpy as np
 import pytest
 
 from motion_core.periodicity import (
-    FOOT_CONTACT_MM,
     dominant_period,
     foot_sliding,
     joint_speed,
     lag_correlation,
 )
+from motion_core.tuning import TUNING
 
 
 def _gait_like(
@@ -120,7 +120,7 @@ def test_foot_sliding_threshold_and_batching():
     rate = 50.0
     positions = _two_feet(rate)
     lifted = positions.copy()
-    lifted[20:, 1, 1] += FOOT_CONTACT_MM + 5.0  # the skating foot lifts off half way
+    lifted[20:, 1, 1] += TUNING.foot_contact_mm + 5.0  # the skating foot lifts off half way
     batch = np.stack([positions, lifted])
     sliding = foot_sliding(batch, [1], rate)
     assert sliding.shape == (2, 1)

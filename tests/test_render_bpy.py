@@ -15,7 +15,7 @@ from motion_core.root_motion import rows_to_absolute  # noqa: E402
 from motion_core.sample_takes import walk_cycle  # noqa: E402
 from motion_core.skeleton import H36M  # noqa: E402
 from sample_rigs.bvh import write_bvh  # noqa: E402
-from sample_rigs.rigs import build_rig, key_take  # noqa: E402
+from sample_rigs.rigs import walking_rig  # noqa: E402
 
 FRAME = (320, 240)  # small frames: the strip's panels are 160 x 120
 PANEL = (FRAME[0] // 2, FRAME[1] // 2)
@@ -25,8 +25,7 @@ def character_blend(path: Path) -> Path:
     """A .blend with a generated rig, a mesh skinned to it and a walk."""
     bpy.ops.wm.read_factory_settings(use_empty=True)
     bpy.context.scene.render.fps = 25
-    obj = build_rig("h36m", name="Walker")
-    key_take(obj, rows_to_absolute(walk_cycle(H36M, 4.0), H36M), action_name="walk")
+    obj = walking_rig(4.0)
     body.add_body(obj)
     bpy.ops.wm.save_as_mainfile(filepath=str(path))
     return path
@@ -76,6 +75,7 @@ def strip_panels(path: Path) -> list[np.ndarray]:
     return panels
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["character", "walk"])
 def test_strip_panels_show_both_figures_large_and_labelled(batch_out, name):
     panels = strip_panels(batch_out / name / "strip.png")

@@ -8,6 +8,7 @@ from scipy.spatial.transform import Rotation, Slerp
 from motion_core import retarget
 from motion_core.kinematics import CANONICAL_TO_BLENDER as C
 from motion_core.kinematics import forward_kinematics_with_rotations
+from motion_core.motion import CanonicalMotion
 from motion_core.rotations import BLENDER_EULER_ORDERS, expmap_to_rotmat, geodesic_angle
 from motion_core.skeleton import CMU, H36M
 from sample_rigs.poses import rest_frame
@@ -26,7 +27,7 @@ def random_motion(skeleton, frames=20, spread=0.6, seed=0):
     rng = np.random.default_rng(seed)
     expmaps = spread * rng.standard_normal((frames, skeleton.num_joints, 3)) / np.sqrt(3)
     roots = np.cumsum(rng.standard_normal((frames, 3)) * 30, 0) + [0, 900, 0]
-    return retarget.CanonicalMotion(roots, expmaps)
+    return CanonicalMotion(roots, expmaps, skeleton, 25.0)
 
 
 class SyntheticRig:
@@ -38,7 +39,8 @@ class SyntheticRig:
         self.world = transform() if world is None else world
         self.roll = Rotation.random(skeleton.num_joints, random_state=seed).as_matrix()
         self.rest = rest_frame(skeleton, rest)
-        self.rest_world = self.pose_world(retarget.CanonicalMotion.from_frames(self.rest[None]))[0]
+        rest_pose = CanonicalMotion.from_frames(self.rest[None], skeleton, 25.0)
+        self.rest_world = self.pose_world(rest_pose)[0]
 
     def pose_world(self, motion):
         """World pose matrices for canonical motion, by construction: bone rotation
@@ -134,7 +136,7 @@ def test_world_pose_to_canonical_and_back(skeleton, rest):
     rig = SyntheticRig(skeleton, rest, world=transform(scale=1.3))
     binding = rig.bind()
     world = rig.pose_world(motion)
-    read = retarget.canonical_from_world_pose(binding, world)
+    read = retarget.canonical_from_world_pose(binding, world, 25.0)
     assert angles(read.expmaps, motion.expmaps).max() < 1e-9
     np.testing.assert_allclose(read.root_positions, motion.root_positions, atol=1e-9)
     rotations, heads = retarget.world_targets_from_canonical(binding, read)
@@ -147,7 +149,7 @@ def test_object_rotation_turns_the_canonical_motion():
     motion = random_motion(H36M)
     turn = Rotation.from_euler("xyz", [0.4, -0.2, 1.1]).as_matrix()
     rig = SyntheticRig(H36M, "t", world=transform(turn, location=(2, 1, 0)))
-    read = retarget.canonical_from_world_pose(rig.bind(), rig.pose_world(motion))
+    read = retarget.canonical_from_world_pose(rig.bind(), rig.pose_world(motion), 25.0)
     canonical_turn = C.T @ turn @ C
     expected_root = canonical_turn @ expmap_to_rotmat(motion.expmaps[:, 0]).swapaxes(-1, -2)
     got_root = expmap_to_rotmat(read.expmaps[:, 0]).swapaxes(-1, -2)
@@ -166,7 +168,7 @@ def test_unmapped_joints_are_filled_and_their_children_keep_their_globals():
     fill = np.zeros((CMU.num_joints, 3))
     fill[unmapped] = [0.1, -0.2, 0.05]
     binding = rig.bind(joint_bones, fill)
-    read = retarget.canonical_from_world_pose(binding, rig.pose_world(motion))
+    read = retarget.canonical_from_world_pose(binding, rig.pose_world(motion), 25.0)
     filled = np.broadcast_to(fill[unmapped], (20, 4, 3))
     np.testing.assert_allclose(read.expmaps[:, unmapped], filled)
     true_globals = forward_kinematics_with_rotations(motion.frames, CMU)[1]
@@ -232,7 +234,7 @@ def test_resample_matches_scipy_slerp():
     motion = random_motion(H36M, frames=12, spread=1.5)
     times = np.arange(12)
     new_times = np.linspace(-0.5, 11.5, 40)
-    out = retarget.resample_motion(motion, times, new_times)
+    out = retarget.resample_motion(motion, times, new_times, 40 / 12)
     clipped = np.clip(new_times, 0, 11)
     for j in (0, 7, 25):
         expected = Slerp(times, Rotation.from_rotvec(motion.expmaps[:, j]))(clipped)

@@ -20,7 +20,8 @@ from motion_core.kinematics import (  # noqa: E402
     forward_kinematics,
     forward_kinematics_with_rotations,
 )
-from motion_core.retarget import ROTATION_MODES, CanonicalMotion, resample_motion  # noqa: E402
+from motion_core.motion import CanonicalMotion  # noqa: E402
+from motion_core.retarget import ROTATION_MODES, resample_motion  # noqa: E402
 from motion_core.rotations import expmap_to_rotmat, geodesic_angle  # noqa: E402
 from motion_core.skeleton import CMU, H36M  # noqa: E402
 from motion_core.timing import ModelClock  # noqa: E402
@@ -82,7 +83,7 @@ def test_zero_pose_rig_reads_back_the_data(takes, name):
     frames, skeleton = takes[name], SKELETONS[name]
     obj = build_rig(skeleton)
     key_take(obj, frames)
-    read = rig.read_motion(obj, rig.bind(obj, skeleton), np.arange(1, FRAMES + 1))
+    read = rig.read_motion(obj, rig.bind(obj, skeleton), np.arange(1, FRAMES + 1), 25.0)
     per_joint = geodesic_angle(
         expmap_to_rotmat(read.expmaps), expmap_to_rotmat(frames[:, 3:].reshape(FRAMES, -1, 3))
     )
@@ -114,14 +115,14 @@ def test_t_and_a_pose_rigs_give_the_same_motion(takes, name, rest):
     keyed = build_rig(skeleton, rest=rest, name="keyed")  # keyed from the known rest pose
     key_take(keyed, frames)
     np.testing.assert_allclose(joint_heads(keyed, skeleton, picked), zero_heads, atol=1e-4)
-    read = rig.read_motion(keyed, rig.bind(keyed, skeleton), np.arange(1, FRAMES + 1))
+    read = rig.read_motion(keyed, rig.bind(keyed, skeleton), np.arange(1, FRAMES + 1), 25.0)
     assert max_angle(read.expmaps, frames[:, 3:].reshape(FRAMES, -1, 3)) <= 1e-4
 
     written = build_rig(skeleton, rest=rest, name="written")  # written through the binding
     binding = rig.bind(written, skeleton)
-    actions.assign(written, rig.write_motion(written, binding, read, cut_frame=1, rate_hz=25.0))
+    actions.assign(written, rig.write_motion(written, binding, read, cut_frame=1))
     np.testing.assert_allclose(joint_heads(written, skeleton, picked), zero_heads, atol=1e-4)
-    again = rig.read_motion(written, binding, np.arange(1, FRAMES + 1))
+    again = rig.read_motion(written, binding, np.arange(1, FRAMES + 1), 25.0)
     assert max_angle(again.expmaps, read.expmaps) <= 1e-4
 
 
@@ -141,16 +142,16 @@ def test_round_trip_every_rotation_mode_on_a_moved_rig(takes, scene, fps, fps_ba
     binding = rig.bind(obj, H36M)
     cut, scene_fps = 20, fps / fps_base
     # the user's motion from the cut on, read at 25 Hz: world-frame canonical motion
-    prediction = rig.read_motion(obj, binding, cut + np.arange(30) * scene_fps / 25)
-    action = rig.write_motion(obj, binding, prediction, cut, rate_hz=25.0)
+    prediction = rig.read_motion(obj, binding, cut + np.arange(30) * scene_fps / 25, 25.0)
+    action = rig.write_motion(obj, binding, prediction, cut)
     keys = np.arange(cut, np.floor(cut + 29 * scene_fps / 25 + 1e-9) + 1)
-    expected = resample_motion(prediction, np.arange(30), (keys - cut) * 25 / scene_fps)
+    expected = resample_motion(prediction, np.arange(30), (keys - cut) * 25 / scene_fps, scene_fps)
 
     user_at_cut = {
         fc.data_path + str(fc.array_index): fc.evaluate(cut) for fc in fcurves(user_action)
     }
     actions.assign(obj, action)
-    read = rig.read_motion(obj, binding, keys)
+    read = rig.read_motion(obj, binding, keys, 25.0)
     assert max_angle(read.expmaps, expected.expmaps) <= 1e-4
     np.testing.assert_allclose(read.root_positions, expected.root_positions, atol=0.05)  # mm
     picked = [0, len(keys) // 2, len(keys) - 1]
@@ -222,7 +223,7 @@ def test_reading_at_fractional_times_includes_drivers_and_constraints(scene):
 
     times = ModelClock(25.0, 30 / 1.001).history_instants(50, 30)
     assert np.any(np.abs(times - np.round(times)) > 0.1)
-    read = rig.read_motion(obj, rig.bind(obj, H36M), times)
+    read = rig.read_motion(obj, rig.bind(obj, H36M), times, 25.0)
     rest = {
         n: np.array(obj.data.bones[n].matrix_local)[:3, :3]
         for n in ("LeftForeArm", "RightLeg", "Head")
@@ -242,7 +243,7 @@ def test_feet_the_rig_hangs_from_its_root_follow_the_legs(takes, scene):
     frames = takes["h36m"]
     source = build_rig(H36M, name="Source")
     key_take(source, frames)
-    truth = rig.read_motion(source, rig.bind(source, H36M), np.arange(1, 31))
+    truth = rig.read_motion(source, rig.bind(source, H36M), np.arange(1, 31), 25.0)
     obj = build_rig(H36M, name="IK feet")
     bpy.context.view_layer.objects.active = obj
     bpy.ops.object.mode_set(mode="EDIT")
@@ -255,9 +256,9 @@ def test_feet_the_rig_hangs_from_its_root_follow_the_legs(takes, scene):
     assert set(retarget.carried_bones(binding, rig.RigLayout.of(obj).parents)) == {
         [pb.name for pb in obj.pose.bones].index(f"{side}Foot") for side in ("Left", "Right")
     }
-    actions.assign(obj, rig.write_motion(obj, binding, truth, cut_frame=1, rate_hz=25.0))
+    actions.assign(obj, rig.write_motion(obj, binding, truth, cut_frame=1))
     keys = np.arange(1, 31)
-    read = rig.read_motion(obj, binding, keys)
+    read = rig.read_motion(obj, binding, keys, 25.0)
     assert max_angle(read.expmaps, truth.expmaps) <= 1e-4
     feet = [H36M.index(f"{side}Foot") for side in ("Left", "Right")]
     np.testing.assert_allclose(  # where the shins put them, frame after frame
@@ -280,11 +281,11 @@ def test_bvh_import_is_detected_read_and_written_back(takes, scene, tmp_path):
 
     binding = rig.bind(obj, CMU)
     keys = np.arange(1, FRAMES + 1)
-    read = rig.read_motion(obj, binding, keys)
+    read = rig.read_motion(obj, binding, keys, 25.0)
     assert max_angle(read.expmaps, frames[:, 3:].reshape(FRAMES, -1, 3)) <= 1e-3
     np.testing.assert_allclose(read.root_positions, frames[:, :3], atol=1.0)  # mm
     imported = joint_heads(obj, CMU, keys, detected.joints)
-    actions.assign(obj, rig.write_motion(obj, binding, read, cut_frame=1, rate_hz=25.0))
+    actions.assign(obj, rig.write_motion(obj, binding, read, cut_frame=1))
     mapped = [CMU.index(j) for j in detected.joints]
     rewritten = joint_heads(obj, CMU, keys, detected.joints)
     np.testing.assert_allclose(rewritten[:, mapped], imported[:, mapped], atol=1e-3)
@@ -309,7 +310,7 @@ def test_a_bvh_resting_as_no_standing_figure_maps_from_its_pose(
     assert detected.joints == {j: j for j in skeleton.joint_names if not j.endswith("_end")}
     binding = rig.bind(obj, skeleton, detected.joints)
     assert binding.fit_error < rig.REST_FIT_LIMIT
-    read = rig.read_motion(obj, binding, np.arange(1, FRAMES + 1))
+    read = rig.read_motion(obj, binding, np.arange(1, FRAMES + 1), 25.0)
     mapped = [skeleton.index(j) for j in detected.joints]
     got = forward_kinematics(read.frames, skeleton, zero_root=True)[:, mapped]
     want = forward_kinematics(frames, skeleton, zero_root=True)[:, mapped]
@@ -327,7 +328,7 @@ def test_named_rigs_are_detected_and_exact(takes, names, prefix):
     expected = {j: prefix + b for j, b in mapping.PRESETS["h36m"][names].items() if b}
     assert detected.joints == expected
     key_take(obj, frames)
-    read = rig.read_motion(obj, rig.bind(obj, H36M), np.arange(1, 21))
+    read = rig.read_motion(obj, rig.bind(obj, H36M), np.arange(1, 21), 25.0)
     assert max_angle(read.expmaps, frames[:, 3:].reshape(20, -1, 3)) <= 1e-4
 
 
@@ -397,15 +398,13 @@ def test_unmapped_bones_keep_their_pose_and_the_users_action_is_untouched(takes,
     binding = rig.bind(obj, H36M)
     cut = 10
     instants = ModelClock(25.0, rig.scene_fps(bpy.context.scene)).history_instants(cut, 5)
-    history = rig.read_motion(obj, binding, instants)
-    prediction = CanonicalMotion(
-        frames[9:40, :3].copy(), frames[9:40, 3:].reshape(31, -1, 3).copy()
-    )
+    history = rig.read_motion(obj, binding, instants, 25.0)
+    prediction = CanonicalMotion.from_frames(frames[9:40], H36M, 25.0)
     prediction.expmaps[0], prediction.root_positions[0] = (
         history.expmaps[-1],
         history.root_positions[-1],
     )
-    action = rig.write_motion(obj, binding, prediction, cut, rate_hz=25.0)
+    action = rig.write_motion(obj, binding, prediction, cut)
     actions.assign(obj, action)
 
     written = {c.data_path + str(c.array_index): keyframe_values(c) for c in fcurves(action)}
@@ -429,11 +428,11 @@ def test_joints_without_bones_are_filled_with_their_rest(takes):
     frames = takes["cmu"][:20]
     obj = build_rig(CMU)
     key_take(obj, frames)
-    full = rig.read_motion(obj, rig.bind(obj, CMU), np.arange(1, 21))
+    full = rig.read_motion(obj, rig.bind(obj, CMU), np.arange(1, 21), 25.0)
     left_out = ("LHipJoint", "RHipJoint", "Neck", "LeftFingerBase")
     joints = {j: j for j in CMU.joint_names if j not in left_out}
     binding = rig.bind(obj, CMU, joints)
-    read = rig.read_motion(obj, binding, np.arange(1, 21))
+    read = rig.read_motion(obj, binding, np.arange(1, 21), 25.0)
     assert np.all(read.expmaps[:, [CMU.index(j) for j in left_out]] == 0)
     mapped = [CMU.index(j) for j in joints]
     read_positions, read_globals = forward_kinematics_with_rotations(read.frames, CMU)
@@ -454,11 +453,11 @@ def ancestors(skeleton, joint):
 def test_bad_input_is_refused_with_a_clear_message(takes):
     obj = build_rig(H36M)
     binding = rig.bind(obj, H36M)
-    motion = CanonicalMotion.from_frames(takes["h36m"][:10])
+    motion = CanonicalMotion.from_frames(takes["h36m"][:10], H36M, 25.0)
     motion.expmaps[3, 5] = np.nan
     actions_before = len(bpy.data.actions)
     with pytest.raises(ValueError, match="NaN"):
-        rig.write_motion(obj, binding, motion, cut_frame=1, rate_hz=25.0)
+        rig.write_motion(obj, binding, motion, cut_frame=1)
     assert len(bpy.data.actions) == actions_before
     obj.scale = (1.0, 2.0, 1.0)
     bpy.context.view_layer.update()

@@ -50,6 +50,7 @@ def random_weights(tmp_path, kind, dataset, data_root, preset="cpu", **overrides
     return path, cfg, model.eval(), stats
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("kind", "dataset"), [("cha", "h36m"), ("cha", "cmu"), ("dgcn", "h36m"), ("dgcn", "cmu")]
 )

@@ -8,12 +8,11 @@ import pytest
 bpy = pytest.importorskip("bpy")
 
 from action_keys import snapshot  # noqa: E402
+from helpers import run_continue  # noqa: E402
 
 from blender_addon import actions, session  # noqa: E402
-from motion_core.root_motion import rows_to_absolute  # noqa: E402
-from motion_core.sample_takes import walk_cycle  # noqa: E402
-from motion_core.skeleton import H36M  # noqa: E402
-from sample_rigs.rigs import build_rig, key_take  # noqa: E402
+from motion_core.recipe import OWN_CYCLE  # noqa: E402
+from sample_rigs.rigs import build_rig, walking_rig  # noqa: E402
 
 CUT = 76  # at 25 fps: 3 s of history, 1 s of truth after it
 
@@ -25,12 +24,11 @@ def scene(addon_scene):
 
 
 def walker(name="Walker", action=None):
-    obj = build_rig("h36m", name=name)
     if action is None:
-        key_take(obj, rows_to_absolute(walk_cycle(H36M, 5.0), H36M), action_name="walk")
-    else:
-        obj.animation_data_create().action = action
-        actions.assign(obj, action)
+        return walking_rig(5.0, name=name)
+    obj = build_rig("h36m", name=name)
+    obj.animation_data_create().action = action
+    actions.assign(obj, action)
     return obj
 
 
@@ -59,17 +57,11 @@ def scene_state():
     return state
 
 
-def run_operator(scene, model="constant-velocity", horizon=1.0):
-    props = scene.motion_continuation
-    props.model, props.horizon = model, horizon
-    return bpy.ops.motion.continue_motion()
-
-
 def test_two_armatures_sharing_one_action_each_keep_their_result(scene):
     first = walker("First")
     second = walker("Second", first.animation_data.action)
     select(first, second)
-    assert run_operator(scene) == {"FINISHED"}
+    assert run_continue(scene, "constant-velocity") == {"FINISHED"}
     results = [first.animation_data.action, second.animation_data.action]
     assert None not in results and results[0] != results[1]
     assert all(a.name.startswith("walk.continued") for a in results)
@@ -88,7 +80,7 @@ def test_one_bad_target_of_two_changes_nothing(scene):
     select(good, bad)
     before = scene_state()
     with pytest.raises(RuntimeError, match="Unanimated has no animation"):
-        run_operator(scene)
+        run_continue(scene, "constant-velocity")
     assert scene_state() == before
     assert session.RESULT not in good
 
@@ -187,7 +179,8 @@ def test_up_to_four_seconds_of_history_are_read_where_the_take_has_them(scene):
 def test_the_slow_down_warning_comes_only_where_the_takes_cycle_does_not_take_over(scene):
     obj = walker()  # a walk cycle: it repeats
     handed = session.continue_armature(obj, scene, settings("dgcn", cut=120, horizon=2.0))
-    assert "own cycle" in handed.method and not any("slows down" in w for w in handed.warnings)
+    assert handed.recipe.plays_on == OWN_CYCLE
+    assert not any("slows down" in w for w in handed.warnings)
     plain = session.continue_armature(
         obj, scene, settings("dgcn", cut=120, horizon=2.0, long_method="model")
     )

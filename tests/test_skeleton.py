@@ -96,6 +96,7 @@ def test_unknown_names_are_refused_clearly():
         H36M.index("Tail")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("dataset", ["h36m", "cmu"])
 def test_used_dims_are_the_training_sets_std_selection(data_root, dataset):
     stats, _missing = datasets.training_stats(dataset, data_root)

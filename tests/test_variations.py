@@ -14,20 +14,17 @@ from motion_core.continuation import (
     continue_variations_steps,
     run_steps,
 )
-from motion_core.history_match import (
-    MATCH_S,
-    MIN_LOOP_S,
-    continue_history,
-    match_lag,
-)
+from motion_core.history_match import continue_history, match_lag
 from motion_core.kinematics import forward_kinematics
-from motion_core.retarget import CanonicalMotion
+from motion_core.motion import CanonicalMotion
 from motion_core.root_motion import rows_to_absolute
 from motion_core.sample_takes import walk_cycle
 from motion_core.skeleton import H36M
-from motion_core.variations import LEAD_S, MIN_GAP_S, continue_from_lag, distinct_lags
+from motion_core.tuning import TUNING
+from motion_core.variations import continue_from_lag, distinct_lags
 
 RATE = 25.0
+LEAD_S, MIN_GAP_S = TUNING.variation_lead_seconds, TUNING.variation_gap_seconds
 
 
 def variations(history, predictor, horizon, count, **options):
@@ -35,7 +32,7 @@ def variations(history, predictor, horizon, count, **options):
 
 
 def motion_of(rows) -> CanonicalMotion:
-    return CanonicalMotion.from_frames(rows_to_absolute(rows, H36M))
+    return CanonicalMotion.from_frames(rows_to_absolute(rows, H36M), H36M, RATE)
 
 
 @pytest.fixture(scope="module")
@@ -54,14 +51,15 @@ def test_the_first_variation_is_the_default_continuation(takes, name, long_metho
     default = continue_motion(history, predictor, 50, long_method=long_method)
     first = variations(history, predictor, 50, 4, long_method=long_method)[0]
     np.testing.assert_array_equal(first.motion.frames, default.motion.frames)
-    assert first.method == default.method
+    assert (first.recipe, first.trust) == (default.recipe, default.trust)
 
 
 @pytest.mark.parametrize("name", ["walking", "greeting"])
 def test_variations_are_different_motions_that_share_the_models_lead(takes, name):
     history = motion_of(takes[name][:50])
     out = variations(history, runtime.load("dgcn-h36m"), 50, 4)
-    assert len(out) == 4 and len({v.method for v in out}) == 4
+    assert len(out) == 4 and len({v.recipe for v in out}) == 4
+    assert [v.recipe.lag_rows is None for v in out] == [True, False, False, False]
     poses = np.stack([forward_kinematics(v.motion.frames, H36M, zero_root=True) for v in out])
     lead = round(LEAD_S * RATE)  # the cut, then the model's own rows before the hand-over
     others = poses[1:]
@@ -76,7 +74,8 @@ def test_distinct_lags_are_the_best_matches_apart_from_each_other(takes):
     rows = takes["greeting"][:50]
     lags = distinct_lags(rows, RATE, 4)
     poses = forward_kinematics(rows, H36M, zero_root=True)
-    match_rows, shortest = round(MATCH_S * RATE), round(MIN_LOOP_S * RATE)
+    match_rows = round(TUNING.match_seconds * RATE)
+    shortest = round(TUNING.min_loop_seconds * RATE)
     assert lags[0] == match_lag(poses, match_rows, shortest)[0]
     assert len(lags) == 4
     gaps = np.abs(np.subtract.outer(lags, lags))[np.triu_indices(4, 1)]

@@ -12,10 +12,7 @@ from action_keys import snapshot  # noqa: E402
 
 from blender_addon import panels, session  # noqa: E402
 from blender_addon.ghost import ghost_of  # noqa: E402
-from motion_core.root_motion import rows_to_absolute  # noqa: E402
-from motion_core.sample_takes import walk_cycle  # noqa: E402
-from motion_core.skeleton import H36M  # noqa: E402
-from sample_rigs.rigs import build_rig, key_take  # noqa: E402
+from sample_rigs.rigs import walking_rig  # noqa: E402
 
 CUT = 76  # at 25 fps: 3 s of history, 2 s of truth after it
 NAMES = ["walk.continued", "walk.continued.2", "walk.continued.3"]
@@ -28,8 +25,7 @@ def settings(variations=3, model="dgcn"):
 
 @pytest.fixture
 def walker(addon_scene):
-    obj = build_rig("h36m", name="Walker")
-    key_take(obj, rows_to_absolute(walk_cycle(H36M, 6.0), H36M), action_name="walk")
+    obj = walking_rig(6.0)
     bpy.context.view_layer.objects.active = obj
     obj.select_set(True)
     addon_scene.frame_set(CUT)

@@ -622,6 +622,7 @@ def test_the_small_files_load_run_and_read_back_in_plain_numpy(small_files, tmp_
         assert load_weights(forge.scratch).name == "renamed"
 
 
+@pytest.mark.slow
 def test_every_altered_or_hostile_file_is_refused_within_the_memory_bound(small_files, tmp_path):
     rng = np.random.default_rng(13)
     forge = Forger(tmp_path / "scratch.npz")

@@ -20,12 +20,11 @@ from pathlib import Path
 import numpy as np
 
 from motion_core.baselines import BASELINES
-from motion_core.datasets import ROW_RATE_HZ
 from motion_core.kinematics import forward_kinematics
 from motion_core.runtime.cha import CHARuntime
 from motion_core.runtime.dgcn import DGCNRuntime
 from motion_core.runtime.weights import Weights, WeightsError, load_weights
-from motion_core.skeleton import SKELETONS, get_skeleton
+from motion_core.skeleton import ROW_RATE_HZ, SKELETONS, get_skeleton
 
 SHIPPED_WEIGHTS = Path(__file__).resolve().parents[1] / "weights"
 _BASELINE_HISTORY = {"zero-velocity": 1, "constant-velocity": 2}

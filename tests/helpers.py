@@ -1,0 +1,14 @@
+"""What many tests share: running the add-on's operators as a user would.
+
+The generated walking rig every Blender test continues is
+:func:`sample_rigs.rigs.walking_rig`.
+"""
+
+import bpy
+
+
+def run_continue(scene, model="zero-velocity", horizon=1.0):
+    """Continue Motion from the panel's settings, as the button runs it; -> its result set."""
+    settings = scene.motion_continuation
+    settings.model, settings.horizon = model, horizon
+    return bpy.ops.motion.continue_motion()
