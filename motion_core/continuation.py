@@ -48,6 +48,7 @@ from motion_core.recipe import (
     Trust,
     decide,
     describe,
+    lead_rows,
     played_from_lag,
 )
 from motion_core.skeleton import ROW_RATE_HZ, Skeleton
@@ -230,7 +231,7 @@ def _prepared(history: CanonicalMotion, predictor, horizon: int, options: dict) 
         raise ValueError(f"{predictor.name} predicts joint positions: pick an angle model")
     take = model_input(history, predictor)
     recipe = decide(Options(horizon, **options), predictor, take.history)
-    return Work(take, predictor, recipe)
+    return Work(take, predictor, recipe, recipe.predicted_rows)
 
 
 def continue_motion_steps(history: CanonicalMotion, predictor, horizon: int, **options):
@@ -274,6 +275,9 @@ def continue_variations_steps(history: CanonicalMotion, predictor, horizon: int,
             f"{min_history_rows(rate_hz) / rate_hz:.2f} s before the cut: move the cut later "
             "or make one continuation"
         )
+    # The model predicts once, as far as the default or a variation uses its rows.
+    variation_rows = lead_rows(lead, horizon, rate_hz)
+    work = replace(work, predict_rows=max(work.predict_rows, variation_rows))
     predicted = yield from execute((PREDICT,), work)
     first = yield from execute(shaping_passes(work.recipe), predicted)
     # The default's own match (the best) is not played twice. The others are the
@@ -282,7 +286,7 @@ def continue_variations_steps(history: CanonicalMotion, predictor, horizon: int,
     lags = distinct_lags(work.take.rows, rate_hz, count - 1 + skip)[skip:]
     out = [_continuation(first)]
     for lag in lags:
-        variation = replace(predicted, recipe=played_from_lag(work.recipe, lag))
+        variation = replace(predicted, recipe=played_from_lag(work.recipe, lag, rate_hz))
         done = yield from execute(shaping_passes(variation.recipe), variation)
         out.append(_continuation(done))
     if len(out) < count:

@@ -58,11 +58,18 @@ def forward_kinematics_with_rotations(
     local = local_rotations(frames, skeleton)
     if zero_root:
         local[..., 0, :, :] = np.eye(3)
-    lead = frames.shape[:-1]
+    return chain_local_rotations(local, skeleton, 0.0 if zero_root else frames[..., 0:3])
+
+
+def chain_local_rotations(
+    local: np.ndarray, skeleton: Skeleton, root_position: np.ndarray | float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Column-form local rotations of every joint, the root at ``root_position`` (mm)
+    -> joint positions and global rotations. (..., J, 3, 3) -> (..., J, 3), (..., J, 3, 3)."""
+    lead = local.shape[:-3]
     positions = np.empty(lead + (skeleton.num_joints, 3))
     rotations = np.empty(lead + (skeleton.num_joints, 3, 3))
     rotations[..., 0, :, :] = local[..., 0, :, :]
-    root_position = 0.0 if zero_root else frames[..., 0:3]
     positions[..., 0, :] = skeleton.offsets_mm[0] + root_position
     for j in range(1, skeleton.num_joints):  # over joints, parents first; frames are batched
         p = skeleton.parents[j]

@@ -35,6 +35,7 @@ class Work:
     take: ModelInput
     predictor: object
     recipe: Recipe
+    predict_rows: int  # rows the model predicts (the recipe's, or more for variations)
     predicted: np.ndarray | None = None  # (H, W) the model's own rows (data-set coding)
     rows: np.ndarray | None = None  # (H, W) the continuation's rows, shaped so far
     trust: Trust = FULL_TRUST
@@ -49,12 +50,15 @@ class Pass(NamedTuple):
 
 
 def predict(work: Work):
-    """The model's continuation of the take (and of its mirror, drift removed)."""
+    """The model's continuation of the take (and of its mirror, drift removed), as far
+    as it is used; the rows past that (the take plays on there) repeat its last."""
     take, recipe = work.take, work.recipe
     (predicted,) = yield from predict_rows(
-        work.predictor, take.model_rows[None], take.rows[-1:], take.held, recipe.horizon_rows,
+        work.predictor, take.model_rows[None], take.rows[-1:], take.held, work.predict_rows,
         take.history.skeleton, recipe.mirror, recipe.remove_drift,
     )
+    unused = recipe.horizon_rows - len(predicted)
+    predicted = np.concatenate([predicted, np.repeat(predicted[-1:], unused, 0)])
     return replace(work, predicted=predicted, rows=predicted)
 
 

@@ -17,7 +17,7 @@ from typing import NamedTuple
 import numpy as np
 
 from motion_core.history_match import is_periodic, min_history_rows
-from motion_core.motion import CanonicalMotion
+from motion_core.motion import CanonicalMotion, rows_for
 from motion_core.tuning import TUNING, Tuning
 
 ROOT_MODES = ("continue", "in_place")
@@ -66,6 +66,7 @@ class Recipe:
     remove_drift: bool  # undo what the model does with a motionless history
     periodic: bool  # the take repeats closely (its own cycle can play on)
     lead_seconds: float | None  # the model leads this long, then the take plays on
+    predicted_rows: int  # rows the model predicts: the horizon, or as far as its lead is used
     plays_on: str  # what follows the lead: MODEL_ALONE, OWN_CYCLE, BEST_MATCH, FROM_LAG
     lag_rows: int | None  # FROM_LAG: the take played on from this many rows back
     check_on_take: bool  # the model, going on alone, is checked on the take's history
@@ -88,6 +89,13 @@ def model_lead_seconds(rows: np.ndarray, rate_hz: float, tuning: Tuning = TUNING
     if is_periodic(rows, rate_hz, tuning):
         return tuning.cycle_lead_seconds
     return tuning.late_lead_seconds
+
+
+def lead_rows(lead_seconds: float, horizon: int, rate_hz: float, tuning: Tuning = TUNING) -> int:
+    """The rows of a model's prediction a hand-over after ``lead_seconds`` uses: its lead
+    and the crossfade into what plays on (:func:`history_match.hand_over_after`)."""
+    used = rows_for(lead_seconds, rate_hz) + rows_for(tuning.handover_blend_seconds, rate_hz)
+    return min(horizon, used)
 
 
 def decide(options: Options, predictor, history: CanonicalMotion,
@@ -118,6 +126,7 @@ def decide(options: Options, predictor, history: CanonicalMotion,
         remove_drift=options.remove_drift,
         periodic=periodic,
         lead_seconds=lead,
+        predicted_rows=horizon if lead is None else lead_rows(lead, horizon, history.rate_hz),
         plays_on=plays_on,
         lag_rows=None,
         check_on_take=options.self_check and learned and lead is None,
@@ -129,12 +138,14 @@ def decide(options: Options, predictor, history: CanonicalMotion,
     )
 
 
-def played_from_lag(recipe: Recipe, lag_rows: int, tuning: Tuning = TUNING) -> Recipe:
+def played_from_lag(recipe: Recipe, lag_rows: int, rate_hz: float,
+                    tuning: Tuning = TUNING) -> Recipe:
     """A variation of ``recipe``: the model's longer lead, then the take's own motion from
     ``lag_rows`` back, unchecked (a choice offered at full strength)."""
-
-    return replace(recipe, lead_seconds=tuning.variation_lead_seconds, plays_on=FROM_LAG,
-                   lag_rows=lag_rows, check_on_take=False)
+    lead = tuning.variation_lead_seconds
+    return replace(recipe, lead_seconds=lead, plays_on=FROM_LAG, lag_rows=lag_rows,
+                   check_on_take=False,
+                   predicted_rows=lead_rows(lead, recipe.horizon_rows, rate_hz, tuning))
 
 
 def describe(recipe: Recipe, trust: Trust, feet_held: bool, rate_hz: float) -> str:

@@ -41,16 +41,23 @@ def trust_ramp(trust: Trust, rows: int, rate_hz: float) -> np.ndarray:
     return 1.0 - (1.0 - trust.level) * ramp
 
 
-def toward_pose(predicted: np.ndarray, pose: np.ndarray, trust) -> np.ndarray:
-    """Each joint's predicted rotation taken ``trust`` of the way from ``pose`` along the
-    shortest arc (1: the prediction, 0: the pose held); the root's columns unchanged.
-    (..., H, W), (..., W), trust broadcast against (..., H) -> (..., H, W) (the leading
-    shape broadcast: several trusts of one prediction in one call)."""
+def rotations_toward_pose(predicted: np.ndarray, pose: np.ndarray, trust) -> np.ndarray:
+    """Each non-root joint's predicted rotation taken ``trust`` of the way from ``pose``
+    along the shortest arc (1: the prediction, 0: the pose held), as the data's rotation
+    matrices (:func:`expmap_to_rotmat`'s). (..., H, W), (..., W), trust broadcast against
+    (..., H) -> (..., H, J - 1, 3, 3) (the leading shape broadcast: several trusts of one
+    prediction in one call)."""
     joints = (pose.shape[-1] - 3) // 3
     held = expmap_to_rotmat(pose[..., 6:].reshape(pose.shape[:-1] + (1, joints - 1, 3)))
     moved = expmap_to_rotmat(predicted[..., 6:].reshape(predicted.shape[:-1] + (joints - 1, 3)))
     step = rotmat_to_expmap(held.swapaxes(-1, -2) @ moved) * np.asarray(trust)[..., None, None]
-    kept = rotmat_to_expmap(held @ expmap_to_rotmat(step))  # (..., H, J - 1, 3)
+    return held @ expmap_to_rotmat(step)
+
+
+def toward_pose(predicted: np.ndarray, pose: np.ndarray, trust) -> np.ndarray:
+    """:func:`rotations_toward_pose` as rows: the root's columns unchanged.
+    (..., H, W), (..., W), trust broadcast against (..., H) -> (..., H, W)."""
+    kept = rotmat_to_expmap(rotations_toward_pose(predicted, pose, trust))  # (..., H, J - 1, 3)
     out = np.array(np.broadcast_to(predicted, kept.shape[:-2] + predicted.shape[-1:]))
     out[..., 6:] = kept.reshape(kept.shape[:-2] + (-1,))
     return out

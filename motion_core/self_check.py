@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from motion_core.kinematics import forward_kinematics
+from motion_core.kinematics import chain_local_rotations, forward_kinematics
 from motion_core.model_edge import ModelInput, predict_rows
 from motion_core.recipe import FULL_TRUST, Recipe, Trust
-from motion_core.seam import blend_seam, toward_pose, trust_ramp
+from motion_core.seam import blend_seam, rotations_toward_pose, trust_ramp
 from motion_core.steps import run_steps
 from motion_core.tuning import TUNING, Tuning
 
@@ -45,10 +45,14 @@ def check_on_take(take: ModelInput, predictor, recipe: Recipe,
     choices = [FULL_TRUST] + [Trust(level, ramp) for level in tuning.trust_levels[:-1]
                               for ramp in tuning.ramp_choices_seconds]
     ramps = np.stack([trust_ramp(t, length, rate_hz) for t in choices])  # (C, length)
-    candidates = toward_pose(blended, rows[ends], ramps[:, None])  # (C, moments, length, W)
-    truth = np.stack([rows[end + 1 : end + 1 + length] for end in ends])
-    positions, truth = (forward_kinematics(r, history.skeleton, zero_root=True)
-                        for r in (candidates, truth))
+    # Scored on the rotations themselves: the root zeroed, each choice's joints chained.
+    kept = rotations_toward_pose(blended, rows[ends], ramps[:, None])  # (C, M, L, J - 1, 3, 3)
+    local = np.empty(kept.shape[:-3] + (history.skeleton.num_joints, 3, 3))
+    local[..., 0, :, :] = np.eye(3)
+    local[..., 1:, :, :] = kept.swapaxes(-1, -2)  # column form (kinematics)
+    positions = chain_local_rotations(local, history.skeleton)[0]
+    truth = forward_kinematics(np.stack([rows[end + 1 : end + 1 + length] for end in ends]),
+                               history.skeleton, zero_root=True)
     error = np.linalg.norm(positions - truth, axis=-1).mean(axis=(1, 2, 3))  # per choice
     good = np.flatnonzero(error <= error.min() * (1.0 + tuning.check_margin))
     return choices[good[np.argmin(ramps[good].mean(-1))]]  # the least of the model
