@@ -28,9 +28,9 @@ if importlib.util.find_spec("motion_core") is None and _VENDOR.is_dir():
 def _modules():
     # Imported here, not at the top: the core modules (rig, mapping, session) must
     # import without registering anything, for the batch command line and tests.
-    from . import operators, overlay, panels, preferences, properties
+    from . import operators, overlay, panels, preferences, preview, properties
 
-    return (preferences, properties, operators, panels, overlay)
+    return (preferences, properties, operators, panels, overlay, preview)
 
 
 def register():

@@ -5,7 +5,7 @@ import bpy
 from motion_core.humanoid import AGREE, GUESS, NAMES, REQUIRED_JOINTS, STRUCTURE, summarize_levels
 from motion_core.skeleton import get_skeleton
 
-from . import mapping, session
+from . import mapping, preview, session
 
 # How a joint's bone was decided, as an icon.
 _LEVEL_ICONS = {AGREE: "CHECKMARK", STRUCTURE: "ARMATURE_DATA", NAMES: "SORTALPHA",
@@ -131,6 +131,7 @@ class VIEW3D_PT_motion_continuation(bpy.types.Panel):
             layout.label(text="Select an armature", icon="INFO")
             return
         _mapping_status(layout, obj, settings.skeleton)
+        _live_preview(layout, settings)
         layout.operator("motion.continue_motion", icon="PLAY")
         state = obj.get(session.RESULT)
         if state:
@@ -152,6 +153,20 @@ class VIEW3D_PT_motion_continuation(bpy.types.Panel):
             else:
                 box.label(text="No truth after the cut to compare with")
             box.prop(settings, "show_error_lines")
+
+
+def _live_preview(layout, settings) -> None:
+    """The toggle, and what the preview shows or why it shows nothing."""
+    row = layout.row(align=True)
+    row.prop(settings, "live_preview", icon="HIDE_OFF" if settings.live_preview else "HIDE_ON")
+    if not settings.live_preview:
+        return
+    shown, refused = preview.current(), preview.current_error()
+    if refused:
+        layout.label(text=refused, icon="ERROR")
+    elif shown is not None:
+        layout.label(text=f"{shown.seconds[-1]:.1f} s from the playhead, made in "
+                          f"{1000 * shown.compute_seconds:.0f} ms", icon="TIME")
 
 
 def _variation_buttons(layout, obj, state) -> None:

@@ -26,6 +26,12 @@ SKELETON_ITEMS = [
 ]
 
 
+def _preview_toggled(settings, context) -> None:
+    from . import preview  # imported when used: the preview module needs the session
+
+    preview.toggled(settings, context)
+
+
 class MotionSettings(bpy.types.PropertyGroup):
     model: bpy.props.EnumProperty(name="Model", items=preferences.model_items)
     skeleton: bpy.props.EnumProperty(name="Skeleton", items=SKELETON_ITEMS, default="AUTO")
@@ -69,6 +75,11 @@ class MotionSettings(bpy.types.PropertyGroup):
     pad_history: bpy.props.BoolProperty(
         name="Pad short history", default=False,
         description="When the take is shorter than the model needs, repeat its first pose (warns)",
+    )
+    live_preview: bpy.props.BoolProperty(
+        name="Live preview", default=False, update=_preview_toggled,
+        description="While on, draw the continuation from the playhead as you scrub or edit "
+        "keys (nothing is keyed; Continue Motion writes what it shows)",
     )
     show_error_lines: bpy.props.BoolProperty(
         name="Error lines", default=False,
