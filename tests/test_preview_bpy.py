@@ -5,20 +5,18 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
+from helpers import selected_walker  # noqa: E402
+
 from blender_addon import actions, preview, rig  # noqa: E402
 from motion_core.kinematics import CANONICAL_TO_BLENDER, forward_kinematics  # noqa: E402
 from motion_core.skeleton import H36M  # noqa: E402
-from sample_rigs.rigs import walking_rig  # noqa: E402
 
 CUT = 100
 
 
 @pytest.fixture
 def walker(addon_scene):
-    obj = walking_rig(6.0)
-    bpy.context.view_layer.objects.active = obj
-    obj.select_set(True)
-    addon_scene.frame_set(CUT)
+    obj = selected_walker(addon_scene, CUT)
     addon_scene.motion_continuation.model = "dgcn"
     return obj
 

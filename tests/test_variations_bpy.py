@@ -9,10 +9,10 @@ import pytest
 bpy = pytest.importorskip("bpy")
 
 from action_keys import snapshot  # noqa: E402
+from helpers import selected_walker  # noqa: E402
 
 from blender_addon import panels, session  # noqa: E402
 from blender_addon.ghost import ghost_of  # noqa: E402
-from sample_rigs.rigs import walking_rig  # noqa: E402
 
 CUT = 76  # at 25 fps: 3 s of history, 2 s of truth after it
 NAMES = ["walk.continued", "walk.continued.2", "walk.continued.3"]
@@ -25,11 +25,7 @@ def settings(variations=3, model="dgcn"):
 
 @pytest.fixture
 def walker(addon_scene):
-    obj = walking_rig(6.0)
-    bpy.context.view_layer.objects.active = obj
-    obj.select_set(True)
-    addon_scene.frame_set(CUT)
-    return obj
+    return selected_walker(addon_scene, CUT)
 
 
 class _Recorder:
