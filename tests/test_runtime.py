@@ -207,3 +207,22 @@ def test_model_card_sets_the_residual_run_beside_the_dense_one(tmp_path, data_ro
         averages = [np.mean([v[h] for v in result["actions"].values()]) for h in ("80", "1000")]
         cells = row.split("|")
         assert [float(cells[2]), float(cells[-2])] == pytest.approx(averages, abs=0.005)
+
+
+@pytest.mark.parametrize("name", [n for n in SHIPPED if n.startswith("cha-")])
+def test_cha_short_encoder_slides_as_it_encodes(name):
+    """The incremental slide (only frames near the window's edges recomputed) gives what
+    encoding the slid window afresh gives, over many steps and a batch."""
+    from motion_core.runtime.cha import CHARuntime
+
+    weights = load_weights(runtime.SHIPPED_WEIGHTS / f"{name}.npz")
+    encoder = CHARuntime(weights.config, weights.params).short
+    frames = np.random.default_rng(0).normal(size=(3, encoder.frames + 12, len(weights.used_dims)))
+    frames = frames.astype(np.float32)
+    feature, state = encoder.start(frames[:, : encoder.frames])
+    for step in range(1, 13):
+        feature, state = encoder.slide(state, frames[:, encoder.frames + step - 1])
+        fresh, fresh_state = encoder.start(frames[:, step : step + encoder.frames])
+        np.testing.assert_allclose(feature, fresh, rtol=0, atol=2e-5)
+        for slid, encoded in zip(state, fresh_state, strict=True):
+            np.testing.assert_allclose(slid, encoded, rtol=0, atol=2e-5)

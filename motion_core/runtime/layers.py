@@ -6,7 +6,8 @@ import numpy as np
 
 
 def leaky_relu(x: np.ndarray, slope: float = 0.2) -> np.ndarray:
-    return np.where(x > 0, x, slope * x)
+    # max(x, slope * x) is x where x > 0 and slope * x elsewhere, for 0 <= slope <= 1.
+    return np.maximum(x, slope * x)
 
 
 ACTIVATIONS = {"leaky_relu": leaky_relu, "tanh": np.tanh}
