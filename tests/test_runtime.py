@@ -226,3 +226,27 @@ def test_cha_short_encoder_slides_as_it_encodes(name):
         np.testing.assert_allclose(feature, fresh, rtol=0, atol=2e-5)
         for slid, encoded in zip(state, fresh_state, strict=True):
             np.testing.assert_allclose(slid, encoded, rtol=0, atol=2e-5)
+
+
+def test_a_loaded_file_is_read_again_only_when_it_changes(tmp_path):
+    import os
+    import shutil
+
+    from motion_core.runtime.weights import WeightsError
+
+    path = tmp_path / "dgcn-h36m.npz"
+    shutil.copy(runtime.SHIPPED_WEIGHTS / "dgcn-h36m.npz", path)
+    first = runtime.load(path)
+    assert runtime.load(path) is first
+    assert runtime.load(tmp_path / "." / "dgcn-h36m.npz") is first  # the same file
+    with pytest.raises(ValueError, match="read-only"):
+        first.stats[0][0] = 1.0  # shared between callers, so not to be changed
+    stat = path.stat()
+    os.utime(path, ns=(stat.st_atime_ns, stat.st_mtime_ns + 1_000_000_000))
+    second = runtime.load(path)
+    assert second is not first
+    np.testing.assert_array_equal(second.predict(np.zeros((10, 99)), 5),
+                                  first.predict(np.zeros((10, 99)), 5))
+    path.write_bytes(b"not a weights file")
+    with pytest.raises(WeightsError):
+        runtime.load(path)

@@ -131,9 +131,12 @@ def _trained(weights: Weights, history: int, one_pass, native: int, **extra) -> 
             )
         return predicted
 
+    stats = tuple(a.view() for a in (weights.mean, weights.std))
+    for column_stats in stats:  # a loaded predictor is shared between callers
+        column_stats.flags.writeable = False
     return Predictor(
         weights.name, history, (weights.skeleton,), finite_pass, native_horizon=native,
-        rate_hz=ROW_RATE_HZ[weights.skeleton], stats=(weights.mean, weights.std), **extra,
+        rate_hz=ROW_RATE_HZ[weights.skeleton], stats=stats, **extra,
     )
 
 
@@ -206,8 +209,28 @@ def from_weights(weights: Weights) -> Predictor:
     return _BUILDERS[weights.model](weights)
 
 
+# Loaded predictors by resolved path, with the file's identity when it was read, so
+# the add-on's every call does not read and check the same weights again.
+_LOADED: dict[Path, tuple[tuple[int, int, int], Predictor]] = {}
+
+
+def _load_file(path: Path) -> Predictor:
+    """The predictor of a weights file, read again only when the file changed (its
+    size, modification time or inode)."""
+    try:
+        resolved, stat = path.resolve(), path.stat()
+    except OSError:
+        return from_weights(load_weights(path))  # let the loader name the problem
+    identity = (stat.st_size, stat.st_mtime_ns, stat.st_ino)
+    cached = _LOADED.get(resolved)
+    if cached is None or cached[0] != identity:
+        _LOADED[resolved] = cached = (identity, from_weights(load_weights(path)))
+    return cached[1]
+
+
 def load(name_or_path: str | Path, extra_folders: Sequence[str | Path] = ()) -> Predictor:
-    """A predictor by name (see :func:`available`) or from a weights file's path.
+    """A predictor by name (see :func:`available`) or from a weights file's path; a
+    file loaded before and unchanged since gives the same predictor again.
     Raises KeyError for an unknown name and WeightsError for an unusable file."""
     if str(name_or_path) in BASELINES:
         return _baseline(str(name_or_path))
@@ -220,7 +243,7 @@ def load(name_or_path: str | Path, extra_folders: Sequence[str | Path] = ()) -> 
                 f"{', '.join(available(extra_folders))} (or pass a .npz weights file)"
             )
         path = files[str(name_or_path)]
-    return from_weights(load_weights(path))
+    return _load_file(path)
 
 
 __all__ = ["Predictor", "WeightsError", "available", "from_weights", "load"]
