@@ -189,21 +189,37 @@ def euler_make_continuous(euler, order: str = "XYZ") -> np.ndarray:
     Each frame takes, of its two equivalent triples (a, b, c) and
     (a + pi, pi - b, c + pi), each shifted by whole turns, the one nearest the
     previous frame. (T, ..., 3) -> (T, ..., 3), the same rotations.
+
+    Which triple a frame takes depends only on which one the frame before took
+    (whole turns do not change a wrapped step), so each frame's choice is one of
+    four maps of the previous choice (keep, swap, or either constant): the
+    choices are found for every frame and bone at once from where the constants
+    reset them and how many swaps follow, and the turns from the summed wrapped
+    steps.
     """
     e, dtype = _as_float(euler)
     i, j, k, _ = _order_axes(order)
-    out = e.copy()
-    for t in range(1, len(e)):  # sequential by nature: each frame follows the chosen previous
-        prev = out[t - 1]
-        first = e[t]
-        second = first.copy()
-        second[..., i] += np.pi
-        second[..., j] = np.pi - second[..., j]
-        second[..., k] += np.pi
-        first = prev + _wrap(first - prev)
-        second = prev + _wrap(second - prev)
-        pick_second = np.sum((second - prev) ** 2, -1) < np.sum((first - prev) ** 2, -1)
-        out[t] = np.where(pick_second[..., None], second, first)
+    if len(e) < 2:
+        return e.copy().astype(dtype, copy=False)
+    flipped = e.copy()
+    flipped[..., i] += np.pi
+    flipped[..., j] = np.pi - flipped[..., j]
+    flipped[..., k] += np.pi
+    triples = np.stack([e, flipped])  # (2, T, ..., 3): triple 0 or 1 of every frame
+    # cost[p, q]: squared wrapped step from triple p of frame t - 1 to triple q of frame t.
+    cost = np.sum(_wrap(triples[None, :, 1:] - triples[:, None, :-1]) ** 2, -1)
+    takes_flipped = cost[:, 1] < cost[:, 0]  # (2, T - 1, ...): frame t's pick after pick p
+    first = np.zeros_like(takes_flipped[:1, 0])  # frame 0 keeps its triple: a reset to 0
+    resets = np.concatenate([~first, takes_flipped[0] == takes_flipped[1]])
+    reset_pick = np.concatenate([first, takes_flipped[0]])
+    swaps = np.cumsum(np.concatenate([first, ~resets[1:] & takes_flipped[0]]), 0)
+    frames = np.arange(len(e)).reshape((-1,) + (1,) * (resets.ndim - 1))
+    last_reset = np.maximum.accumulate(np.where(resets, frames, 0), 0)
+    swaps_since = swaps - np.take_along_axis(swaps, last_reset, 0)
+    picks = np.take_along_axis(reset_pick, last_reset, 0) ^ (swaps_since % 2 == 1)
+    chosen = np.where(picks[..., None], flipped, e)
+    steps = _wrap(np.diff(chosen, axis=0))
+    out = np.concatenate([e[:1], e[:1] + np.cumsum(steps, 0)])
     return out.astype(dtype, copy=False)
 
 

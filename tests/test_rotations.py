@@ -106,6 +106,39 @@ def test_euler_continuity_removes_jumps_and_keeps_rotations(order):
     np.testing.assert_allclose(rot.euler_to_rotmat(smooth, order), m, atol=1e-10)
 
 
+def _continuous_frame_by_frame(euler, order):
+    """The continuity rule as first written, one frame at a time: the reference."""
+    i, j, k = ("XYZ".index(c) for c in order)
+    out = euler.copy()
+    for t in range(1, len(euler)):
+        second = euler[t].copy()
+        second[..., i] += np.pi
+        second[..., j] = np.pi - second[..., j]
+        second[..., k] += np.pi
+        first = out[t - 1] + rot._wrap(euler[t] - out[t - 1])
+        second = out[t - 1] + rot._wrap(second - out[t - 1])
+        nearer = np.sum((second - out[t - 1]) ** 2, -1) < np.sum((first - out[t - 1]) ** 2, -1)
+        out[t] = np.where(nearer[..., None], second, first)
+    return out
+
+
+@pytest.mark.parametrize("order", rot.BLENDER_EULER_ORDERS)
+def test_euler_continuity_for_all_bones_at_once_matches_frame_by_frame(order):
+    rng = np.random.default_rng(11)
+    # Random walks of 40 bones, some slow, some fast enough to flip every few frames,
+    # some through gimbal lock; then one bone's channels carried from keys with turns.
+    walks = np.cumsum(rng.normal(scale=[[0.05], [0.4], [1.2], [0.3]] * np.ones((4, 3)),
+                                 size=(500, 10, 4, 3)), 0).reshape(500, 40, 3)
+    walks[:, 39, "XYZ".index(order[1])] = np.pi / 2
+    raw = rot.rotmat_to_euler(rot.euler_to_rotmat(walks, order), order)
+    got = rot.euler_make_continuous(raw, order)
+    np.testing.assert_allclose(got, _continuous_frame_by_frame(raw, order), rtol=0, atol=1e-11)
+    carried = np.concatenate([[[4 * np.pi, -2 * np.pi, 0.3]], raw[:50, 0]])
+    np.testing.assert_allclose(rot.euler_make_continuous(carried, order),
+                               _continuous_frame_by_frame(carried, order), rtol=0, atol=1e-11)
+    assert rot.euler_make_continuous(raw[:1], order).tolist() == raw[:1].tolist()
+
+
 def test_quaternion_continuity():
     q = rot.expmap_to_quat(np.linspace([0, 0, 0], [0, 0, 6], 100))  # past pi the sign flips
     q = np.where(np.arange(100)[:, None] % 7 == 0, -q, q)
