@@ -114,21 +114,37 @@ def fill_box(image: np.ndarray, x: int, y: int, width: int, height: int, color) 
     blend(image, np.ones((max(height, 0), max(width, 0))), x, y, color)
 
 
+# Segments measured against one block of pixels at once: a polyline is drawn in
+# chunks of this many, so memory stays bounded however many points it has.
+SEGMENTS_PER_CHUNK = 8
+
+
 def draw_lines(image: np.ndarray, points: np.ndarray, color, width: float) -> None:
-    """An anti-aliased polyline through ``points`` (N, 2) in pixels (x right, y down)."""
+    """An anti-aliased polyline through ``points`` (N, 2) in pixels (x right, y down).
+
+    A pixel's opacity comes from its distance to the nearest segment, so the
+    polyline is blended once, joints included: each chunk of segments keeps, over
+    its own bounding box, the larger opacity."""
     points = np.asarray(points, dtype=np.float64)
     if len(points) < 2:
         return
     reach = width / 2 + 1
     low = np.floor(points.min(0) - reach).astype(int)
     high = np.ceil(points.max(0) + reach).astype(int)
-    xs, ys = np.meshgrid(np.arange(low[0], high[0]) + 0.5, np.arange(low[1], high[1]) + 0.5)
-    pixel = np.stack([xs, ys], axis=-1)[:, :, None]  # (h, w, 1, 2)
-    a, b = points[:-1], points[1:]  # (S, 2) the segments
-    along = b - a
-    t = np.clip(((pixel - a) * along).sum(-1) / np.maximum((along**2).sum(-1), 1e-12), 0, 1)
-    distance = np.linalg.norm(pixel - (a + t[..., None] * along), axis=-1).min(-1)
-    blend(image, np.clip(width / 2 + 0.5 - distance, 0, 1), int(low[0]), int(low[1]), color)
+    coverage = np.zeros((high[1] - low[1], high[0] - low[0]))
+    for first in range(0, len(points) - 1, SEGMENTS_PER_CHUNK):
+        chunk = points[first : first + SEGMENTS_PER_CHUNK + 1]
+        x0, y0 = np.floor(chunk.min(0) - reach).astype(int)
+        x1, y1 = np.ceil(chunk.max(0) + reach).astype(int)
+        xs, ys = np.meshgrid(np.arange(x0, x1) + 0.5, np.arange(y0, y1) + 0.5)
+        pixel = np.stack([xs, ys], axis=-1)[:, :, None]  # (h, w, 1, 2)
+        a, b = chunk[:-1], chunk[1:]  # (S, 2) the segments
+        along = b - a
+        t = np.clip(((pixel - a) * along).sum(-1) / np.maximum((along**2).sum(-1), 1e-12), 0, 1)
+        distance = np.linalg.norm(pixel - (a + t[..., None] * along), axis=-1).min(-1)
+        block = coverage[y0 - low[1] : y1 - low[1], x0 - low[0] : x1 - low[0]]
+        np.maximum(block, np.clip(width / 2 + 0.5 - distance, 0, 1), out=block)
+    blend(image, coverage, int(low[0]), int(low[1]), color)
 
 
 def downsample(image: np.ndarray, factor: int) -> np.ndarray:

@@ -168,6 +168,40 @@ def test_error_plot_breaks_at_missing_values_and_marks_them():
     assert not orange[:, gap].any() and orange[:, : gap.start].any() and orange[:, gap.stop :].any()
 
 
+def _polyline_at_once(image, points, color, width):
+    """The polyline measured against every segment at once (memory grows with the
+    points times the pixels): the reference for the chunked drawing."""
+    points = np.asarray(points, dtype=np.float64)
+    reach = width / 2 + 1
+    low = np.floor(points.min(0) - reach).astype(int)
+    high = np.ceil(points.max(0) + reach).astype(int)
+    xs, ys = np.meshgrid(np.arange(low[0], high[0]) + 0.5, np.arange(low[1], high[1]) + 0.5)
+    pixel = np.stack([xs, ys], axis=-1)[:, :, None]
+    a, along = points[:-1], points[1:] - points[:-1]
+    t = np.clip(((pixel - a) * along).sum(-1) / np.maximum((along**2).sum(-1), 1e-12), 0, 1)
+    distance = np.linalg.norm(pixel - (a + t[..., None] * along), axis=-1).min(-1)
+    raster.blend(image, np.clip(width / 2 + 0.5 - distance, 0, 1), int(low[0]), int(low[1]), color)
+
+
+def test_a_long_polyline_is_drawn_in_chunks_as_at_once_in_bounded_memory():
+    import tracemalloc
+
+    rng = np.random.default_rng(3)
+    points = np.stack([np.linspace(5, 300, 60), 20 + np.cumsum(rng.normal(0, 6, 60))], -1)
+    got, want = np.ones((2, 200, 320, 4), np.float32)
+    raster.draw_lines(got, points, (0.9, 0.4, 0.0), 2.2)
+    _polyline_at_once(want, points, (0.9, 0.4, 0.0), 2.2)
+    assert np.array_equal(got, want) and (got[..., 2] < 0.5).any()
+    # A 60 s horizon at 25 rows a second across the plot: the pixels, not the points, bound it.
+    long = np.stack([np.linspace(70, 700, 1500), 200 + 150 * np.sin(np.arange(1500))], -1)
+    image = np.ones((420, 720, 4), np.float32)
+    tracemalloc.start()
+    raster.draw_lines(image, long, (0.9, 0.4, 0.0), 2.2)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 60 * 2**20, f"{peak / 2**20:.0f} MB"
+
+
 def test_text_is_drawn_where_asked_and_reads_wider_for_longer_strings():
     image = np.zeros((40, 200, 4), dtype=np.float32)
     width = raster.draw_text(image, "frame 112", 10, 5, 20, (1, 1, 1))
