@@ -122,6 +122,11 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
         help=f"video frame size (default {render.FRAME_SIZE[0]}x{render.FRAME_SIZE[1]}); "
         "the strip's panels are half of it",
     )
+    parser.add_argument(
+        "--video-fps", type=float, default=MAX_VIDEO_FPS, metavar="FPS",
+        help=f"the video's highest frame rate: faster takes show every n-th frame "
+        f"(default {MAX_VIDEO_FPS:g})",
+    )
     parser.add_argument("--no-render", action="store_true", help="skip the video and the strip")
     args = parser.parse_args(argv)
     if not 1 <= args.variations <= MAX_VARIATIONS:
@@ -555,11 +560,13 @@ def render_comparison(obj, scene, args, errors: dict, title: str, out: Path) -> 
     fps = scene_fps(scene)
     cut = errors["cut_frame"]
     start = float(obj.animation_data.action.frame_range[0])
-    step = max(1, int(round(fps / MAX_VIDEO_FPS)))
+    step = max(1, int(round(fps / args.video_fps)))
     before = min(int(LEAD_IN_SECONDS * fps) // step, int((cut - start) // step))
     after = int(np.floor(args.horizon * fps / step + 1e-6))
     video = cut + step * np.arange(-before, after + 1)
-    strip = np.unique(np.linspace(cut, video[-1], render.STRIP_PANELS).round().astype(int))
+    # The strip's panels are video frames, so none is rendered for the strip alone.
+    strip = video[np.unique(np.linspace(before, len(video) - 1, render.STRIP_PANELS).round()
+                            .astype(int))]
     shadow = ghost.ghost_of(obj)
     stage = render.stage_comparison(
         scene, obj, shadow, np.union1d(video, strip), cut, args.engine, args.size

@@ -36,6 +36,7 @@ from motion_core.skeleton import H36M
 
 WALK_SECONDS, CUT_SECONDS = 6.0, 4.0
 PICTURES = {"walk": "comparison_strip.png", "walk_character": "comparison_character.png"}
+DEMO_VIDEO_FPS = 12.5  # every other frame of the 25 fps walks: the demo shows in under a minute
 
 
 def default_model(skeleton: str = "h36m") -> str:
@@ -105,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         sources, cut = [args.take], ["--cut-fraction", "0.6"]
     batch_args = [*map(str, sources), "--out", str(args.out), "--model", model,
-                  "--horizon", "1.0", *cut]
+                  "--horizon", "1.0", "--video-fps", str(DEMO_VIDEO_FPS), *cut]
     code = batch.main(batch_args + (["--no-render"] if args.no_render else []))
     if code:
         print((args.out / "summary.md").read_text())
