@@ -53,13 +53,25 @@ def _angle(r: np.ndarray):
 
 
 def expmap_to_rotmat(expmap) -> np.ndarray:
-    """Exponential map (axis * angle) -> rotation matrix. (..., 3) -> (..., 3, 3)."""
+    """Exponential map (axis * angle) -> rotation matrix. (..., 3) -> (..., 3, 3).
+
+    Rodrigues' ``I + a [r]x + b [r]x^2`` written out entry by entry, with
+    ``[r]x^2 = r r^T - |r|^2 I``: no skew matrices are stacked or multiplied."""
     r, dtype = _as_float(expmap)
     theta2, _, small, safe = _angle(r)
     a = np.where(small, 1.0 - theta2 / 6.0 + theta2**2 / 120.0, np.sin(safe) / safe)
     b = np.where(small, 0.5 - theta2 / 24.0 + theta2**2 / 720.0, (1.0 - np.cos(safe)) / safe**2)
-    k = skew(r)
-    rot = np.eye(3) + a[..., None, None] * k + b[..., None, None] * (k @ k)
+    rot = (b[..., None, None] * r[..., :, None]) * r[..., None, :]  # b r r^T
+    diagonal = 1.0 - b * theta2
+    for axis in range(3):
+        rot[..., axis, axis] += diagonal
+    ax, ay, az = (a * r[..., axis] for axis in range(3))  # a [r]x, above and below the diagonal
+    rot[..., 0, 1] -= az
+    rot[..., 1, 0] += az
+    rot[..., 0, 2] += ay
+    rot[..., 2, 0] -= ay
+    rot[..., 1, 2] -= ax
+    rot[..., 2, 1] += ax
     return rot.astype(dtype, copy=False)
 
 
@@ -68,22 +80,18 @@ def rotmat_to_quat(rotmat) -> np.ndarray:
     m, dtype = _as_float(rotmat)
     m00, m11, m22 = m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]
     trace = m00 + m11 + m22
-    # Shepperd: build the quaternion from whichever of w, x, y, z is largest.
-    candidates = np.stack(
-        [
-            np.stack([1 + trace, m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0],
-                      m[..., 1, 0] - m[..., 0, 1]], -1),
-            np.stack([m[..., 2, 1] - m[..., 1, 2], 1 + m00 - m11 - m22,
-                      m[..., 0, 1] + m[..., 1, 0], m[..., 0, 2] + m[..., 2, 0]], -1),
-            np.stack([m[..., 0, 2] - m[..., 2, 0], m[..., 0, 1] + m[..., 1, 0],
-                      1 - m00 + m11 - m22, m[..., 1, 2] + m[..., 2, 1]], -1),
-            np.stack([m[..., 1, 0] - m[..., 0, 1], m[..., 0, 2] + m[..., 2, 0],
-                      m[..., 1, 2] + m[..., 2, 1], 1 - m00 - m11 + m22], -1),
-        ],
-        -2,
-    )
+    # Shepperd: build the quaternion from whichever of w, x, y, z is largest. The four
+    # candidates (4 w, 4 x, 4 y, 4 z times that component) form a symmetric matrix.
+    diff = (m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] - m[..., 0, 1])
+    total = (m[..., 0, 1] + m[..., 1, 0], m[..., 0, 2] + m[..., 2, 0], m[..., 1, 2] + m[..., 2, 1])
+    diagonal = (1 + trace, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22)
     pivot = np.argmax(np.stack([trace, m00, m11, m22], -1), axis=-1)
-    q = np.take_along_axis(candidates, pivot[..., None, None], axis=-2)[..., 0, :]
+    q = np.stack([
+        np.choose(pivot, [diagonal[0], *diff]),
+        np.choose(pivot, [diff[0], diagonal[1], total[0], total[1]]),
+        np.choose(pivot, [diff[1], total[0], diagonal[2], total[2]]),
+        np.choose(pivot, [diff[2], total[1], total[2], diagonal[3]]),
+    ], -1)
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
     q = np.where(q[..., :1] < 0, -q, q)
     return q.astype(dtype, copy=False)
