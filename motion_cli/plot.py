@@ -166,8 +166,7 @@ def error_png(horizon_ms, series, size=(720, 420)) -> np.ndarray:
     for _, color, runs in plot.lines:
         for run in runs:
             raster.draw_lines(image, run, color, 2.2)
-            for point in run:
-                raster.draw_lines(image, [point, point], color, 5.0)
+            raster.draw_dots(image, run, color, 5.0)
     for x in plot.missing:
         raster.draw_lines(image, [[x - 4, bottom - 9], [x + 4, bottom - 1]], MISSING, 1.5)
         raster.draw_lines(image, [[x - 4, bottom - 1], [x + 4, bottom - 9]], MISSING, 1.5)

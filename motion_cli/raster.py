@@ -114,9 +114,30 @@ def fill_box(image: np.ndarray, x: int, y: int, width: int, height: int, color) 
     blend(image, np.ones((max(height, 0), max(width, 0))), x, y, color)
 
 
-# Segments measured against one block of pixels at once: a polyline is drawn in
-# chunks of this many, so memory stays bounded however many points it has.
-SEGMENTS_PER_CHUNK = 8
+# A polyline is measured against its segments in chunks whose bounding box times
+# their count stays under this many pixels (at least one segment a chunk), so its
+# memory is bounded however many points it has; dots go this many at a time.
+PIXELS_PER_CHUNK = 1 << 16
+DOTS_PER_CHUNK = 512
+
+
+def _segment_chunks(points: np.ndarray, reach: float) -> list[tuple[int, int]]:
+    """Consecutive runs [first, last) of the segments of ``points`` (N, 2), each run's
+    bounding box (``reach`` around its segments) times its length under
+    PIXELS_PER_CHUNK, or one segment."""
+    low = (np.minimum(points[:-1], points[1:]) - reach).tolist()
+    high = (np.maximum(points[:-1], points[1:]) + reach).tolist()
+    chunks, first = [], 0
+    (x0, y0), (x1, y1) = low[0], high[0]
+    for segment in range(1, len(low)):
+        nx0, ny0 = min(x0, low[segment][0]), min(y0, low[segment][1])
+        nx1, ny1 = max(x1, high[segment][0]), max(y1, high[segment][1])
+        if (nx1 - nx0) * (ny1 - ny0) * (segment + 1 - first) > PIXELS_PER_CHUNK:
+            chunks.append((first, segment))
+            first = segment
+            (nx0, ny0), (nx1, ny1) = low[segment], high[segment]
+        x0, y0, x1, y1 = nx0, ny0, nx1, ny1
+    return chunks + [(first, len(low))]
 
 
 def draw_lines(image: np.ndarray, points: np.ndarray, color, width: float) -> None:
@@ -132,8 +153,8 @@ def draw_lines(image: np.ndarray, points: np.ndarray, color, width: float) -> No
     low = np.floor(points.min(0) - reach).astype(int)
     high = np.ceil(points.max(0) + reach).astype(int)
     coverage = np.zeros((high[1] - low[1], high[0] - low[0]))
-    for first in range(0, len(points) - 1, SEGMENTS_PER_CHUNK):
-        chunk = points[first : first + SEGMENTS_PER_CHUNK + 1]
+    for first, last in _segment_chunks(points, reach):
+        chunk = points[first : last + 1]
         x0, y0 = np.floor(chunk.min(0) - reach).astype(int)
         x1, y1 = np.ceil(chunk.max(0) + reach).astype(int)
         xs, ys = np.meshgrid(np.arange(x0, x1) + 0.5, np.arange(y0, y1) + 0.5)
@@ -145,6 +166,44 @@ def draw_lines(image: np.ndarray, points: np.ndarray, color, width: float) -> No
         block = coverage[y0 - low[1] : y1 - low[1], x0 - low[0] : x1 - low[0]]
         np.maximum(block, np.clip(width / 2 + 0.5 - distance, 0, 1), out=block)
     blend(image, coverage, int(low[0]), int(low[1]), color)
+
+
+def draw_dots(image: np.ndarray, points: np.ndarray, color, width: float) -> None:
+    """Anti-aliased discs ``width`` across at ``points`` (N, 2), as blending each in turn
+    (a one-point :func:`draw_lines`) would paint them, within float rounding: what a
+    pixel keeps of its colour is the product of what each disc leaves of it."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    if not len(points):
+        return
+    color = np.asarray(color, dtype=np.float32)
+    opacity = color[3] if len(color) > 3 else 1.0
+    reach = width / 2 + 1
+    corners = np.floor(points - reach).astype(int)  # (N, 2) each disc's window, top left
+    size = int(np.ceil(2 * reach)) + 1
+    low, high = corners.min(0), corners.max(0) + size
+    kept = np.ones((high[1] - low[1], high[0] - low[0]))
+    alpha = np.zeros_like(kept)
+    steps = np.arange(size)
+    for first in range(0, len(points), DOTS_PER_CHUNK):
+        chunk = slice(first, first + DOTS_PER_CHUNK)
+        centre, corner = points[chunk], corners[chunk]
+        dx = corner[:, None, 0] + steps + 0.5 - centre[:, None, 0]  # (n, size)
+        dy = corner[:, None, 1] + steps + 0.5 - centre[:, None, 1]
+        distance = np.sqrt(dy[:, :, None] ** 2 + dx[:, None, :] ** 2)  # (n, size, size)
+        cover = np.clip(width / 2 + 0.5 - distance, 0, 1) * opacity
+        rows = (corner[:, 1, None] - low[1] + steps)[:, :, None]
+        columns = (corner[:, 0, None] - low[0] + steps)[:, None, :]
+        np.multiply.at(kept, (rows, columns), 1 - cover)
+        np.maximum.at(alpha, (rows, columns), cover)
+    height, width_px = image.shape[:2]
+    x0, y0 = max(low[0], 0), max(low[1], 0)
+    x1, y1 = min(high[0], width_px), min(high[1], height)
+    if x0 >= x1 or y0 >= y1:
+        return
+    inside = (slice(y0 - low[1], y1 - low[1]), slice(x0 - low[0], x1 - low[0]))
+    region = image[y0:y1, x0:x1]
+    region[..., :3] = color[:3] + (region[..., :3] - color[:3]) * kept[inside][..., None]
+    region[..., 3] = np.maximum(region[..., 3], alpha[inside])
 
 
 def downsample(image: np.ndarray, factor: int) -> np.ndarray:

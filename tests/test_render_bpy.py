@@ -202,6 +202,17 @@ def test_a_long_polyline_is_drawn_in_chunks_as_at_once_in_bounded_memory():
     assert peak < 60 * 2**20, f"{peak / 2**20:.0f} MB"
 
 
+def test_dots_paint_as_blending_each_in_turn_would():
+    rng = np.random.default_rng(4)
+    points = np.concatenate([rng.uniform(-5, 85, (300, 2)), [[40.3, 30.7]] * 3])  # overlaps
+    got, want = np.full((2, 60, 80, 4), 0.5, np.float32)
+    for color in [(0.9, 0.4, 0.0), (0.1, 0.2, 0.8, 0.6)]:
+        raster.draw_dots(got, points, color, 5.0)
+        for point in points:
+            raster.draw_lines(want, [point, point], color, 5.0)
+    assert np.abs(got - want).max() < 1e-5 and np.abs(got - 0.5).max() > 0.3
+
+
 def test_text_is_drawn_where_asked_and_reads_wider_for_longer_strings():
     image = np.zeros((40, 200, 4), dtype=np.float32)
     width = raster.draw_text(image, "frame 112", 10, 5, 20, (1, 1, 1))
