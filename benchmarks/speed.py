@@ -73,6 +73,19 @@ def cpu_time(fn, repeats: int) -> float:
     return best
 
 
+def paired_cpu_times(first, second, repeats: int) -> tuple[float, float]:
+    """The least process CPU time of each of two functions, called in turn so that a
+    change in the machine's load falls on both, in seconds."""
+    first(), second()
+    best = [float("inf"), float("inf")]
+    for _ in range(repeats):
+        for i, fn in enumerate((first, second)):
+            start = time.process_time()
+            fn()
+            best[i] = min(best[i], time.process_time() - start)
+    return best[0], best[1]
+
+
 def row(figure: str, value: str, baseline: str, ratio: float | None, target: str = "") -> None:
     shown = "" if ratio is None else f"{ratio:7.2f}"
     print(f"  {figure:<44} {value:>12} {baseline:>12} {shown:>7}  {target}")
@@ -159,17 +172,37 @@ def runtime_section(repeats: int) -> None:
             continue
         run_onnx, example = session
         passes = 1 if weights.model == "cha" else -(-PREDICTED_ROWS // model.output_frames)
-        x = np.random.default_rng(1).normal(scale=0.1, size=example.shape).astype(np.float32)
-        onnx_s = passes * cpu_time(lambda f=run_onnx, x=x: f(x), repeats)
-        graph = predictor_graph(weights, predictor)
-        graph_s = passes * cpu_time(lambda g=graph, x=x: g(x), repeats)
+        x = model_input(weights, observed)
+        graph = predictor_graph(weights)
+        graph_s, onnx_s = (passes * t for t in paired_cpu_times(
+            lambda g=graph, x=x: g(x), lambda f=run_onnx, x=x: f(x), repeats))
+        difference = np.abs(graph(x) - run_onnx(x)).max()  # the same graph, so float rounding
         row(f"{name} graph, numpy / onnxruntime", f"{graph_s * 1e3:.2f} ms",
-            f"{onnx_s * 1e3:.2f} ms", graph_s / onnx_s, f"<= {TARGETS['onnxruntime']}")
+            f"{onnx_s * 1e3:.2f} ms", graph_s / onnx_s,
+            f"<= {TARGETS['onnxruntime']} (outputs within {difference:.0e})")
         row(f"{name} predict (checks, chaining) / graph", value, f"{graph_s * 1e3:.2f} ms",
             numpy_s / graph_s)
 
 
-def predictor_graph(weights, predictor):
+def model_input(weights, observed: np.ndarray) -> np.ndarray:
+    """What the runtime's first pass feeds its model from ``observed`` (1, T, W) rows."""
+    from motion_core.kinematics import forward_kinematics
+    from motion_core.skeleton import get_skeleton
+
+    skeleton = get_skeleton(weights.skeleton)
+    if weights.model == "cha":
+        history = weights.config["observed_frames"]
+        rows = (observed[:, -history:] - weights.mean) / weights.std
+        return rows[..., weights.used_dims].astype(np.float32)
+    history = weights.config["input_frames"]
+    if weights.space == "3d":
+        positions = forward_kinematics(observed[:, -history:], skeleton, zero_root=True)
+        joints = positions[:, :, skeleton.joints_3d]
+        return joints.reshape(joints.shape[:2] + (-1,)).astype(np.float32)
+    return observed[:, -history:][..., skeleton.joint_dims].astype(np.float32)
+
+
+def predictor_graph(weights):
     """The numpy model the predictor runs, called as the ONNX graph is: (B, T, C) -> out."""
     from motion_core.runtime.cha import CHARuntime
     from motion_core.runtime.dgcn import DGCNRuntime
@@ -206,9 +239,10 @@ def core_section(repeats: int, model: str) -> None:
         for seconds in CORE_HORIZONS_S:
             horizon = int(round(seconds * 25))
             rows = history.frames[None, -predictor.min_history:]
-            bare = cpu_time(lambda h=horizon, r=rows: predictor.predict(r, h), repeats)
-            core = cpu_time(lambda h=horizon, m=history: continuation.continue_motion(
-                m, predictor, h), max(1, repeats // 2))
+            bare, core = paired_cpu_times(
+                lambda h=horizon, r=rows: predictor.predict(r, h),
+                lambda h=horizon, m=history: continuation.continue_motion(m, predictor, h),
+                max(1, repeats // 2))
             row(f"{label}, {seconds:g} s", f"{core * 1e3:.1f} ms", f"{bare * 1e3:.1f} ms",
                 core / bare, f"<= {TARGETS['core']}")
 
