@@ -24,8 +24,9 @@ Sections:
 
 In-process figures are the minimum over ``--repeats`` of process CPU time (one
 thread: ``OMP_NUM_THREADS=1`` is set before numpy loads), so a busy shared machine
-moves them less than wall time; subprocesses report wall time and their own peak
-resident memory. Compare the ratios, not the absolute figures, across machines.
+moves them less than wall time; subprocesses report their CPU time (all their
+threads) and their own peak resident memory. Compare the ratios, not the absolute
+figures, across machines.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from __future__ import annotations
 import argparse
 import io
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -299,14 +301,35 @@ def operator_section(repeats: int, model: str) -> None:
 
 
 # ---- the batch -------------------------------------------------------------------------
-def measured_run(command: list[str]) -> tuple[float, float, int]:
-    """Run ``command``; -> (wall seconds, peak resident MB of that process, exit status)."""
-    start = time.perf_counter()
-    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                               cwd=ROOT)
-    _, status, usage = os.wait4(process.pid, 0)
-    process.returncode = os.waitstatus_to_exitcode(status)
-    return time.perf_counter() - start, usage.ru_maxrss / 1024, process.returncode
+# Run in the measured process: its own peak resident memory (VmHWM, which starts
+# afresh at exec, unlike the rusage peak that keeps the forking parent's) to a file.
+PEAK_REPORT = """
+import atexit, sys
+def _report_peak(path=sys.argv.pop(1)):
+    status = open("/proc/self/status").read().split("VmHWM:")[1]
+    open(path, "w").write(status.split()[0])
+atexit.register(_report_peak)
+"""
+
+
+def measured_run(module_or_code: list[str]) -> tuple[float, float, int]:
+    """Run ``python -m MODULE ARGS`` (``["-m", MODULE, *ARGS]``) or ``python -c CODE``
+    (``["-c", CODE]``); -> (its CPU seconds, its peak resident MB, exit status)."""
+    with tempfile.NamedTemporaryFile("r", suffix=".peak") as peak:
+        if module_or_code[0] == "-m":
+            module, *rest = module_or_code[1:]
+            code = (PEAK_REPORT + "import runpy\n"
+                    f"sys.argv = [{module!r}, *sys.argv[1:]]\n"
+                    f"runpy.run_module({module!r}, run_name='__main__', alter_sys=True)\n")
+        else:
+            code, rest = PEAK_REPORT + module_or_code[1], []
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        done = subprocess.run([sys.executable, "-c", code, peak.name, *rest], cwd=ROOT,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        reported = peak.read().strip()
+    cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+    return cpu, int(reported) / 1024 if reported else float("nan"), done.returncode
 
 
 def _write_walk_bvh(path: Path, seconds: float) -> Path:
@@ -322,23 +345,23 @@ def batch_section(model: str) -> None:
     with tempfile.TemporaryDirectory(prefix="speed_batch_") as folder:
         folder = Path(folder)
         short = _write_walk_bvh(folder / "walk.bvh", 6.0)
-        imported = (f"import bpy; bpy.ops.import_anim.bvh(filepath={str(short)!r})")
-        base, base_mb, _ = min(measured_run([sys.executable, "-c", imported]) for _ in range(2))
-        batch = [sys.executable, "-m", "motion_cli.batch", "--model", model, "--no-render"]
-        wall, peak, code = min(measured_run(batch + [str(short), "--out", str(folder / "one"),
+        imported = f"import bpy\nbpy.ops.import_anim.bvh(filepath={str(short)!r})\n"
+        base, base_mb, _ = min(measured_run(["-c", imported]) for _ in range(2))
+        batch = ["-m", "motion_cli.batch", "--model", model, "--no-render"]
+        cpu, peak, code = min(measured_run(batch + [str(short), "--out", str(folder / "one"),
                                                      "--horizon", "1"]) for _ in range(2))
-        row("1 s (wall) / bpy import + BVH import", f"{wall:.2f} s", f"{base:.2f} s",
-            wall / base, f"<= {TARGETS['batch']}" + ("" if code == 0 else f" (exit {code})"))
+        row("1 s (CPU) / bpy import + BVH import", f"{cpu:.2f} s", f"{base:.2f} s",
+            cpu / base, f"<= {TARGETS['batch']}" + ("" if code == 0 else f" (exit {code})"))
         row("1 s peak memory / bpy + BVH import's", f"{peak:.0f} MB", f"{base_mb:.0f} MB",
             peak / base_mb, f"< {TARGETS['peak_mb']:.0f} MB")
         long = _write_walk_bvh(folder / "long_walk.bvh", 70.0)
         for seconds in BATCH_HORIZONS_S:
-            wall_h, peak_h, code = measured_run(batch + [
+            cpu_h, peak_h, code = measured_run(batch + [
                 str(long), "--out", str(folder / f"h{seconds:g}"), "--horizon", f"{seconds:g}",
                 "--cut", str(6 * 25)])
             failed = "" if code == 0 else f" (exit {code})"
-            row(f"{seconds:g} s horizon (wall) / 1 s", f"{wall_h:.2f} s", f"{wall:.2f} s",
-                wall_h / wall, failed)
+            row(f"{seconds:g} s horizon (CPU) / 1 s", f"{cpu_h:.2f} s", f"{cpu:.2f} s",
+                cpu_h / cpu, failed)
             row(f"{seconds:g} s horizon peak memory", f"{peak_h:.0f} MB",
                 f"{TARGETS['peak_mb']:.0f} MB", peak_h / TARGETS["peak_mb"], "< 1")
 
@@ -346,12 +369,12 @@ def batch_section(model: str) -> None:
 def demo_section() -> None:
     header("make demo (python -m motion_cli.demo)")
     with tempfile.TemporaryDirectory(prefix="speed_demo_") as folder:
-        demo = [sys.executable, "-m", "motion_cli.demo", "--out", folder]
+        demo = ["-m", "motion_cli.demo", "--out", folder]
         bare, _, _ = measured_run(demo + ["--no-render"])
-        wall, peak, code = measured_run(demo)
-    row("demo (wall) / 45 s", f"{wall:.1f} s", f"{TARGETS['demo_s']:.0f} s",
-        wall / TARGETS["demo_s"], "< 1" + ("" if code == 0 else f" (exit {code})"))
-    row("demo / demo without rendering", f"{wall:.1f} s", f"{bare:.1f} s", wall / bare)
+        cpu, peak, code = measured_run(demo)
+    row("demo (CPU) / 45 s", f"{cpu:.1f} s", f"{TARGETS['demo_s']:.0f} s",
+        cpu / TARGETS["demo_s"], "< 1" + ("" if code == 0 else f" (exit {code})"))
+    row("demo / demo without rendering", f"{cpu:.1f} s", f"{bare:.1f} s", cpu / bare)
 
 
 def main() -> None:
