@@ -53,13 +53,25 @@ def _angle(r: np.ndarray):
 
 
 def expmap_to_rotmat(expmap) -> np.ndarray:
-    """Exponential map (axis * angle) -> rotation matrix. (..., 3) -> (..., 3, 3)."""
+    """Exponential map (axis * angle) -> rotation matrix. (..., 3) -> (..., 3, 3).
+
+    Rodrigues' ``I + a [r]x + b [r]x^2`` written out entry by entry, with
+    ``[r]x^2 = r r^T - |r|^2 I``: no skew matrices are stacked or multiplied."""
     r, dtype = _as_float(expmap)
     theta2, _, small, safe = _angle(r)
     a = np.where(small, 1.0 - theta2 / 6.0 + theta2**2 / 120.0, np.sin(safe) / safe)
     b = np.where(small, 0.5 - theta2 / 24.0 + theta2**2 / 720.0, (1.0 - np.cos(safe)) / safe**2)
-    k = skew(r)
-    rot = np.eye(3) + a[..., None, None] * k + b[..., None, None] * (k @ k)
+    rot = (b[..., None, None] * r[..., :, None]) * r[..., None, :]  # b r r^T
+    diagonal = 1.0 - b * theta2
+    for axis in range(3):
+        rot[..., axis, axis] += diagonal
+    ax, ay, az = (a * r[..., axis] for axis in range(3))  # a [r]x, above and below the diagonal
+    rot[..., 0, 1] -= az
+    rot[..., 1, 0] += az
+    rot[..., 0, 2] += ay
+    rot[..., 2, 0] -= ay
+    rot[..., 1, 2] -= ax
+    rot[..., 2, 1] += ax
     return rot.astype(dtype, copy=False)
 
 
@@ -68,22 +80,18 @@ def rotmat_to_quat(rotmat) -> np.ndarray:
     m, dtype = _as_float(rotmat)
     m00, m11, m22 = m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]
     trace = m00 + m11 + m22
-    # Shepperd: build the quaternion from whichever of w, x, y, z is largest.
-    candidates = np.stack(
-        [
-            np.stack([1 + trace, m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0],
-                      m[..., 1, 0] - m[..., 0, 1]], -1),
-            np.stack([m[..., 2, 1] - m[..., 1, 2], 1 + m00 - m11 - m22,
-                      m[..., 0, 1] + m[..., 1, 0], m[..., 0, 2] + m[..., 2, 0]], -1),
-            np.stack([m[..., 0, 2] - m[..., 2, 0], m[..., 0, 1] + m[..., 1, 0],
-                      1 - m00 + m11 - m22, m[..., 1, 2] + m[..., 2, 1]], -1),
-            np.stack([m[..., 1, 0] - m[..., 0, 1], m[..., 0, 2] + m[..., 2, 0],
-                      m[..., 1, 2] + m[..., 2, 1], 1 - m00 - m11 + m22], -1),
-        ],
-        -2,
-    )
+    # Shepperd: build the quaternion from whichever of w, x, y, z is largest. The four
+    # candidates (4 w, 4 x, 4 y, 4 z times that component) form a symmetric matrix.
+    diff = (m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] - m[..., 0, 1])
+    total = (m[..., 0, 1] + m[..., 1, 0], m[..., 0, 2] + m[..., 2, 0], m[..., 1, 2] + m[..., 2, 1])
+    diagonal = (1 + trace, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22)
     pivot = np.argmax(np.stack([trace, m00, m11, m22], -1), axis=-1)
-    q = np.take_along_axis(candidates, pivot[..., None, None], axis=-2)[..., 0, :]
+    q = np.stack([
+        np.choose(pivot, [diagonal[0], *diff]),
+        np.choose(pivot, [diff[0], diagonal[1], total[0], total[1]]),
+        np.choose(pivot, [diff[1], total[0], diagonal[2], total[2]]),
+        np.choose(pivot, [diff[2], total[1], total[2], diagonal[3]]),
+    ], -1)
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
     q = np.where(q[..., :1] < 0, -q, q)
     return q.astype(dtype, copy=False)
@@ -189,21 +197,37 @@ def euler_make_continuous(euler, order: str = "XYZ") -> np.ndarray:
     Each frame takes, of its two equivalent triples (a, b, c) and
     (a + pi, pi - b, c + pi), each shifted by whole turns, the one nearest the
     previous frame. (T, ..., 3) -> (T, ..., 3), the same rotations.
+
+    Which triple a frame takes depends only on which one the frame before took
+    (whole turns do not change a wrapped step), so each frame's choice is one of
+    four maps of the previous choice (keep, swap, or either constant): the
+    choices are found for every frame and bone at once from where the constants
+    reset them and how many swaps follow, and the turns from the summed wrapped
+    steps.
     """
     e, dtype = _as_float(euler)
     i, j, k, _ = _order_axes(order)
-    out = e.copy()
-    for t in range(1, len(e)):  # sequential by nature: each frame follows the chosen previous
-        prev = out[t - 1]
-        first = e[t]
-        second = first.copy()
-        second[..., i] += np.pi
-        second[..., j] = np.pi - second[..., j]
-        second[..., k] += np.pi
-        first = prev + _wrap(first - prev)
-        second = prev + _wrap(second - prev)
-        pick_second = np.sum((second - prev) ** 2, -1) < np.sum((first - prev) ** 2, -1)
-        out[t] = np.where(pick_second[..., None], second, first)
+    if len(e) < 2:
+        return e.copy().astype(dtype, copy=False)
+    flipped = e.copy()
+    flipped[..., i] += np.pi
+    flipped[..., j] = np.pi - flipped[..., j]
+    flipped[..., k] += np.pi
+    triples = np.stack([e, flipped])  # (2, T, ..., 3): triple 0 or 1 of every frame
+    # cost[p, q]: squared wrapped step from triple p of frame t - 1 to triple q of frame t.
+    cost = np.sum(_wrap(triples[None, :, 1:] - triples[:, None, :-1]) ** 2, -1)
+    takes_flipped = cost[:, 1] < cost[:, 0]  # (2, T - 1, ...): frame t's pick after pick p
+    first = np.zeros_like(takes_flipped[:1, 0])  # frame 0 keeps its triple: a reset to 0
+    resets = np.concatenate([~first, takes_flipped[0] == takes_flipped[1]])
+    reset_pick = np.concatenate([first, takes_flipped[0]])
+    swaps = np.cumsum(np.concatenate([first, ~resets[1:] & takes_flipped[0]]), 0)
+    frames = np.arange(len(e)).reshape((-1,) + (1,) * (resets.ndim - 1))
+    last_reset = np.maximum.accumulate(np.where(resets, frames, 0), 0)
+    swaps_since = swaps - np.take_along_axis(swaps, last_reset, 0)
+    picks = np.take_along_axis(reset_pick, last_reset, 0) ^ (swaps_since % 2 == 1)
+    chosen = np.where(picks[..., None], flipped, e)
+    steps = _wrap(np.diff(chosen, axis=0))
+    out = np.concatenate([e[:1], e[:1] + np.cumsum(steps, 0)])
     return out.astype(dtype, copy=False)
 
 

@@ -208,3 +208,46 @@ def test_model_card_sets_the_residual_run_beside_the_dense_one(tmp_path, data_ro
         averages = [np.mean([v[h] for v in result["actions"].values()]) for h in ("80", "1000")]
         cells = row.split("|")
         assert [float(cells[2]), float(cells[-2])] == pytest.approx(averages, abs=0.005)
+
+
+@pytest.mark.parametrize("name", [n for n in SHIPPED if n.startswith("cha-")])
+def test_cha_short_encoder_slides_as_it_encodes(name):
+    """The incremental slide (only frames near the window's edges recomputed) gives what
+    encoding the slid window afresh gives, over many steps and a batch."""
+    from motion_core.runtime.cha import CHARuntime
+
+    weights = load_weights(runtime.SHIPPED_WEIGHTS / f"{name}.npz")
+    encoder = CHARuntime(weights.config, weights.params).short
+    frames = np.random.default_rng(0).normal(size=(3, encoder.frames + 12, len(weights.used_dims)))
+    frames = frames.astype(np.float32)
+    feature, state = encoder.start(frames[:, : encoder.frames])
+    for step in range(1, 13):
+        feature, state = encoder.slide(state, frames[:, encoder.frames + step - 1])
+        fresh, fresh_state = encoder.start(frames[:, step : step + encoder.frames])
+        np.testing.assert_allclose(feature, fresh, rtol=0, atol=2e-5)
+        for slid, encoded in zip(state, fresh_state, strict=True):
+            np.testing.assert_allclose(slid, encoded, rtol=0, atol=2e-5)
+
+
+def test_a_loaded_file_is_read_again_only_when_it_changes(tmp_path):
+    import os
+    import shutil
+
+    from motion_core.runtime.weights import WeightsError
+
+    path = tmp_path / "dgcn-h36m.npz"
+    shutil.copy(runtime.SHIPPED_WEIGHTS / "dgcn-h36m.npz", path)
+    first = runtime.load(path)
+    assert runtime.load(path) is first
+    assert runtime.load(tmp_path / "." / "dgcn-h36m.npz") is first  # the same file
+    with pytest.raises(ValueError, match="read-only"):
+        first.stats[0][0] = 1.0  # shared between callers, so not to be changed
+    stat = path.stat()
+    os.utime(path, ns=(stat.st_atime_ns, stat.st_mtime_ns + 1_000_000_000))
+    second = runtime.load(path)
+    assert second is not first
+    np.testing.assert_array_equal(second.predict(np.zeros((10, 99)), 5),
+                                  first.predict(np.zeros((10, 99)), 5))
+    path.write_bytes(b"not a weights file")
+    with pytest.raises(WeightsError):
+        runtime.load(path)
