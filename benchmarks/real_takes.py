@@ -23,6 +23,13 @@ Per take, the errors are averaged over the frames up to 400 ms and up to 1 s
 and over the cuts; the table gives them in % of the rig's height with the
 ratio model / hold. A take that cannot be continued (no mapping, an error) is a
 row with its message.
+
+A second table judges the result in world space, where an animator sees it first
+(:func:`motion_cli.world.world_measures_for_result`, :mod:`motion_core.world_measures`):
+the hips' ground travel against the truth's at 400 ms and 1 s (and the hips'
+velocity over the last 0.5 s continued, as a baseline), the share of frames moving
+against the truth's heading, the hips' height, the planted foot's skate against the
+truth's and how far a foot sinks below the floor.
 """
 
 from __future__ import annotations
@@ -44,6 +51,11 @@ import numpy as np  # noqa: E402
 from blender_addon import ghost, mapping, preferences, session  # noqa: E402
 from blender_addon.rig import scene_fps  # noqa: E402
 from motion_cli.batch import load_input  # noqa: E402
+from motion_cli.world import (  # noqa: E402
+    rest_height,
+    world_bone_matrices,
+    world_measures_for_result,
+)
 from motion_core.continuation import (  # noqa: E402
     HISTORY_SECONDS,
     ContinuationError,
@@ -96,32 +108,6 @@ def cut_frames(start: float, end: float, fps: float, count: int) -> np.ndarray:
     return np.unique(np.clip(np.round(wanted), np.ceil(first), np.floor(last)).astype(int))
 
 
-def rest_height(obj: bpy.types.Object) -> float:
-    """The rest pose's extent along world Z, over the bones' heads (the joints): tails
-    are left out, importers make them up (the glTF importer gives Xbot 44 m leg tails)."""
-    bones = obj.data.bones
-    heads = np.empty((len(bones), 3), dtype=np.float32)
-    bones.foreach_get("head_local", heads.ravel())
-    world = np.array(obj.matrix_world)
-    return float(np.ptp((heads @ world[:3, :3].T + world[:3, 3])[:, 2]))
-
-
-def world_bone_matrices(objects, frames, scene: bpy.types.Scene) -> list[np.ndarray]:
-    """Each object's evaluated bones in world space at whole scene ``frames``.
-    -> one (T, B, 4, 4) array per object."""
-    depsgraph = bpy.context.evaluated_depsgraph_get()
-    out = [np.empty((len(frames), len(obj.pose.bones), 4, 4)) for obj in objects]
-    for i, frame in enumerate(frames):  # each frame needs its own depsgraph evaluation
-        scene.frame_set(int(frame))
-        for obj, matrices in zip(objects, out, strict=True):
-            evaluated = obj.evaluated_get(depsgraph)
-            buffer = np.empty(len(evaluated.pose.bones) * 16, dtype=np.float32)
-            evaluated.pose.bones.foreach_get("matrix", buffer)
-            pose = buffer.reshape(-1, 4, 4).swapaxes(-1, -2)
-            matrices[i] = np.array(evaluated.matrix_world) @ pose
-    return out
-
-
 def pose_error(
     predicted: np.ndarray, truth: np.ndarray, root: int, bones: np.ndarray, height: float
 ) -> np.ndarray:
@@ -151,6 +137,7 @@ def judge_cut(
     if shown is None:
         raise ValueError("the add-on showed no ghost for a take that goes on after the cut")
     predicted, ghost_pose = world_bone_matrices([obj, shown], frames, scene)
+    world = world_measures_for_result(obj, scene, HORIZON_SECONDS, height)
     continue_take(obj, scene, BASELINE, cut, HORIZON_SECONDS, skeleton)
     (baseline,) = world_bone_matrices([obj], frames, scene)
     # Translations over the rig's height, the rotation part over each bone's scale (a
@@ -170,6 +157,7 @@ def judge_cut(
     row["ghost_max_deviation"] = float(ghost_gap.max())
     row["mapped_bones"] = len(bones)
     row["method"] = result.method
+    row["world"] = {k: v for k, v in world.items() if k not in ("cut_frame", "frames")}
     return row
 
 
@@ -209,6 +197,7 @@ def judge_take(take: dict, model: str, cut_count: int, skeleton: str = "AUTO") -
         hold = row[f"hold_{horizon}"]
         row[f"ratio_{horizon}"] = row[f"model_{horizon}"] / hold if hold else float("inf")
     row["ghost_max_deviation"] = max(c["ghost_max_deviation"] for c in cuts)
+    row["world"] = world_means([c["world"] for c in cuts])
     for cut in cuts:
         cut["cut_seconds"] = round((cut["cut_frame"] - start) / fps, 3)
     row["seconds"] = round(time.perf_counter() - started, 1)
@@ -234,6 +223,82 @@ def summary_line(rows: list[dict]) -> str:
         f"worst ratio {ratios_1s.max():.2f}, mean ratio at 400 ms / 1 s "
         f"{ratios_400.mean():.2f} / {ratios_1s.mean():.2f} ({tail})"
     )
+
+
+def world_means(cuts: list[dict]) -> dict:
+    """A take's world-space measures: each the mean over its cuts that have it, and the
+    planted-foot skate over the truth's."""
+    means = {}
+    for key in cuts[0]:
+        values = np.array([np.nan if c[key] is None else c[key] for c in cuts], dtype=float)
+        finite = values[np.isfinite(values)]
+        means[key] = float(finite.mean()) if len(finite) else float("nan")
+    truth = means["truth_skate"]
+    means["skate_ratio"] = means["model_skate"] / truth if truth > 0 else float("nan")
+    return means
+
+
+TRAVELLING_HEIGHTS = 0.2  # a take travels where its truth covers this in 1 s (rig heights)
+
+
+def world_summary_line(rows: list[dict]) -> str:
+    """The world-space verdict over the judged takes (issue 23's targets)."""
+    worlds = [r["world"] for r in rows if r["status"] == "ok" and r["humanoid"]]
+    if not worlds:
+        return "world space: no take judged"
+
+    def values(key, among=worlds):
+        return np.array([w[key] for w in among], dtype=float)
+
+    travelling = [w for w in worlds if w["truth_travel_1s"] > TRAVELLING_HEIGHTS]
+    model_error = values("model_travel_error_1s", travelling)
+    velocity_error = values("velocity_travel_error_1s", travelling)
+    against = values("model_against_heading")
+    skate = values("skate_ratio")
+    skate = skate[np.isfinite(skate)]
+    return (
+        f"world space: travel error < 0.5 at 1 s on {int((model_error < 0.5).sum())}/"
+        f"{len(travelling)} travelling takes, mean {np.nanmean(model_error):.2f} "
+        f"(velocity continued {np.nanmean(velocity_error):.2f}); against heading on at "
+        f"most {np.nanmax(against):.1%} of frames ({int((against > 0.05).sum())} takes "
+        f"over 5 %); planted-foot skate over the truth's median {np.median(skate):.2f}, "
+        f"worst {skate.max():.2f} ({int((skate > 2).sum())} takes over 2)"
+    )
+
+
+def world_table(rows: list[dict]) -> str:
+    """Per take: travel in rig heights, travel error over the truth's travel (the model
+    / the hips' last 0.5 s velocity continued), share of frames against the truth's
+    heading, hips height error, planted-foot skate (rig heights / s) and penetration."""
+    lines = [
+        "World space, mean over cuts: travel and gap (to the truth's hips, on the ground) "
+        "in rig heights; travel error = gap over the truth's travel (model / the hips' "
+        "velocity over the last 0.5 s continued; holding still scores 1; none where the "
+        "truth travels under 0.05); back = share of frames against the truth's heading; "
+        "height and penetration in % of the rig's height; skate in rig heights / s.",
+        "",
+        "| take | truth travel 1 s | model travel 1 s | travel err 400 ms | travel err 1 s "
+        "| gap 1 s | back | height err | skate model / truth | skate ratio | penetration |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        if r["status"] != "ok":
+            continue
+        w = r["world"]
+        cells = [
+            f"{w['truth_travel_1s']:.2f}",
+            f"{w['model_travel_1s']:.2f}",
+            f"{w['model_travel_error_400ms']:.2f} / {w['velocity_travel_error_400ms']:.2f}",
+            f"{w['model_travel_error_1s']:.2f} / {w['velocity_travel_error_1s']:.2f}",
+            f"{w['model_travel_gap_1s']:.2f} / {w['velocity_travel_gap_1s']:.2f}",
+            f"{w['model_against_heading']:.0%} / {w['velocity_against_heading']:.0%}",
+            f"{100 * w['model_height_error']:.1f}",
+            f"{w['model_skate']:.3f} / {w['truth_skate']:.3f}",
+            f"{w['skate_ratio']:.2f}",
+            f"{100 * w['model_penetration']:.1f}",
+        ]
+        lines.append(f"| {r['id']} | {' | '.join(cells)} |")
+    return "\n".join(lines) + "\n"
 
 
 TABLE_COLUMNS = (
@@ -308,14 +373,18 @@ def main(argv: list[str] | None = None) -> int:
         state = rows[-1].get("error", f"ratio 1 s {rows[-1].get('ratio_1s', 0):.2f}")
         print(f"[{i}/{len(takes)}] {take['id']}: {state}", file=sys.stderr, flush=True)
     print(markdown_table(rows, args.model))
+    print(world_table(rows))
     line = summary_line(rows)
+    world_line = world_summary_line(rows)
     print(line)
+    print(world_line)
     if args.out:
         results = {
             "model": args.model,
             "horizon_seconds": HORIZON_SECONDS,
             "cuts": args.cuts,
             "summary": line,
+            "world_summary": world_line,
             "takes": rows,
         }
         args.out.write_text(json.dumps(results, indent=2) + "\n")

@@ -21,7 +21,8 @@ then by a count. In it: ``result.blend`` (saved before rendering: the continued
 action and the ghost), ``comparison.mp4`` and ``strip.png``
 (:mod:`motion_cli.render`), ``errors.json`` (per instant after the cut the
 model's and each baseline's error in canonical mm and scene units; ``null``
-where there is no finite truth), ``errors.svg`` and ``errors.png``. Then
+where there is no finite truth; under ``world`` the world-space measures of
+:func:`motion_cli.world.world_measures_for_result`), ``errors.svg`` and ``errors.png``. Then
 ``DIR/summary.json``, ``DIR/summary.md`` and ``DIR/report.html`` over all
 inputs. A failing input is reported in one line and the others go on; the exit
 status is 1 if any failed, 2 if ``--out`` cannot be written (checked first).
@@ -50,7 +51,7 @@ import numpy as np  # noqa: E402
 
 from blender_addon import ghost, mapping, session  # noqa: E402
 from blender_addon.rig import scene_fps  # noqa: E402
-from motion_cli import plot, raster, render, report  # noqa: E402
+from motion_cli import plot, raster, render, report, world  # noqa: E402
 from motion_core.continuation import (  # noqa: E402
     CYCLE_HISTORY_SECONDS,
     MAX_VARIATIONS,
@@ -582,6 +583,7 @@ def run_one(path: Path, name: str, args: argparse.Namespace) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     fps = scene_fps(scene)
     errors = errors_record(path, measured, cut, fps)
+    errors["world"] = world.world_measures_for_result(obj, scene, args.horizon)
     (out / "errors.json").write_text(json.dumps(errors, indent=2, allow_nan=False) + "\n")
     if errors["horizon_ms"]:
         series = _series(errors)

@@ -67,6 +67,9 @@ def test_batch_runs_every_input_and_reports_failures(data_root, tmp_path):
         assert errors["frames"][0] > errors["cut_frame"]
         for output in ("result.blend", "errors.svg", "errors.png"):
             assert (out / name / output).is_file()
+        world = errors["world"]  # measured in world space, at 0.4 s only on a 0.4 s horizon
+        assert world["cut_frame"] == errors["cut_frame"] and world["frames"] == 10
+        assert world["model_travel_error_400ms"] >= 0 and world["model_travel_error_1s"] is None
     assert "| cmu_walk.bvh | ok |" in (out / "summary.md").read_text()
 
 
