@@ -274,8 +274,9 @@ def world_table(rows: list[dict]) -> str:
         "World space, mean over cuts: travel and gap (to the truth's hips, on the ground) "
         "in rig heights; travel error = gap over the truth's travel (model / the hips' "
         "velocity over the last 0.5 s continued; holding still scores 1; none where the "
-        "truth travels under 0.05); back = share of frames against the truth's heading; "
-        "height and penetration in % of the rig's height; skate in rig heights / s.",
+        "truth travels under 0.05); back = share of frames against the truth's heading "
+        "(model / velocity / the truth itself); height and penetration in % of the rig's "
+        "height; skate in rig heights / s.",
         "",
         "| take | truth travel 1 s | model travel 1 s | travel err 400 ms | travel err 1 s "
         "| gap 1 s | back | height err | skate model / truth | skate ratio | penetration |",
@@ -291,7 +292,8 @@ def world_table(rows: list[dict]) -> str:
             f"{w['model_travel_error_400ms']:.2f} / {w['velocity_travel_error_400ms']:.2f}",
             f"{w['model_travel_error_1s']:.2f} / {w['velocity_travel_error_1s']:.2f}",
             f"{w['model_travel_gap_1s']:.2f} / {w['velocity_travel_gap_1s']:.2f}",
-            f"{w['model_against_heading']:.0%} / {w['velocity_against_heading']:.0%}",
+            f"{w['model_against_heading']:.0%} / {w['velocity_against_heading']:.0%} / "
+            f"{w['truth_against_heading']:.0%}",
             f"{100 * w['model_height_error']:.1f}",
             f"{w['model_skate']:.3f} / {w['truth_skate']:.3f}",
             f"{w['skate_ratio']:.2f}",

@@ -35,7 +35,8 @@ way, and nowhere else on the add-on's path:
   it does not (DGCN, the baselines) they stay as they were at the cut: repeating
   H3.6M's last per-frame root delta would keep the body tipping over. With
   ``"continue"`` the ground path then follows the feet: wherever a foot is planted
-  the root moves by what that foot pushed (:func:`travel_on_planted_feet`), so a
+  the root moves by what that foot pushed (:func:`motion_core.travel.ground_on_planted_feet`,
+  the push calibrated on the history, never back against the way of travel), so a
   prediction whose legs stop does not skate on at the observed speed, and then every
   foot on the ground is held where it landed, the legs bent to keep it there
   (:func:`motion_core.foot_lock.lock_planted_feet`; a model's continuations only: a
@@ -70,6 +71,7 @@ from motion_core.retarget import CanonicalMotion
 from motion_core.root_motion import absolute_to_rows, heading, rows_to_trajectory, yaw_matrix
 from motion_core.rotations import expmap_make_continuous, expmap_to_rotmat, rotmat_to_expmap
 from motion_core.skeleton import Skeleton, skeleton_for_width
+from motion_core.travel import ground_on_planted_feet
 from motion_core.variations import LEAD_S, distinct_lags, hand_over_to_lag
 
 ROOT_MODES = ("continue", "in_place")
@@ -88,7 +90,6 @@ TURN_FADE_SECONDS = 0.5
 # every foot off the ground (a walk, a dance) keeps its lowest foot planted throughout.
 CONTACT_MM = 50.0
 FOOT_LOCK_MM = 20.0  # an ankle or toe this near the lowest it went in the second before stays
-FEET = ("LeftFoot", "RightFoot", "LeftToeBase", "RightToeBase")
 MAX_HORIZON_SECONDS = 60.0
 MAX_BLEND_SECONDS = 1.0
 MAX_VARIATIONS = 8
@@ -354,33 +355,6 @@ def continue_root(
     )
     tilt = yaw_matrix(-heading(pred_rotations)) @ pred_rotations
     return positions, yaw_matrix(yaw_path) @ tilt
-
-
-def travel_on_planted_feet(
-    ground: np.ndarray, feet: np.ndarray, rotations: np.ndarray, heights: np.ndarray,
-    floors: np.ndarray, grounded: bool,
-) -> np.ndarray:
-    """The root's ground path with every step taken where a foot is planted from the
-    feet instead: the lowest planted foot joint (within :data:`CONTACT_MM` of its
-    floor at both ends of the step, or where ``grounded`` the lowest in any case)
-    stays where it is and the root moves by what it pushed; steps with no foot down
-    (a flight) keep ``ground``'s. ``ground`` (1 + H, 2) x/z from
-    the cut on, ``feet`` (1 + H, F, 3) the foot joints relative to the root in its own
-    frame, ``rotations`` (1 + H, 3, 3) and ``heights`` (1 + H,) the root's, ``floors``
-    (F,) each foot joint's lowest height. -> (1 + H, 2)."""
-    offsets = np.einsum("tij,tfj->tfi", rotations, feet)  # the feet about the root, world axes
-    above = heights[:, None] + offsets[..., 1] - floors  # (1 + H, F)
-    planted = (above[1:] <= CONTACT_MM) & (above[:-1] <= CONTACT_MM)  # (H, F)
-    if grounded:
-        planted = np.ones_like(planted)
-    lowest = np.argmin(np.where(planted, above[1:], np.inf), axis=-1)  # (H,)
-    pushed = -np.diff(offsets[..., [0, 2]], axis=0)  # (H, F, 2) the root's move if f stays
-    steps = np.where(
-        planted.any(-1, keepdims=True),
-        np.take_along_axis(pushed, lowest[:, None, None], axis=1)[:, 0],
-        np.diff(ground, axis=0),
-    )
-    return ground[0] + np.concatenate([np.zeros((1, 2)), np.cumsum(steps, axis=0)])
 
 
 # ---- the joints ----------------------------------------------------------------
@@ -752,7 +726,7 @@ def _continuation(
     """Predicted rows (H, W) -> the Continuation: the seam blended, taken ``trust.level``
     of the way from the pose at the cut (reached over ``trust.ramp_seconds``), the root
     continued (travelling on the planted feet,
-    :func:`travel_on_planted_feet`)."""
+    :func:`motion_core.travel.ground_on_planted_feet`)."""
     if root not in ROOT_MODES:
         raise ValueError(f"root motion must be one of {ROOT_MODES}, not {root!r}")
     history, rows, skeleton = model.history, model.rows, model.skeleton
@@ -772,8 +746,10 @@ def _continuation(
         predicted_root = (positions[1:], rotations[1:])
     positions, rotations = continue_root(observed_root, predicted_root, root, rate_hz, horizon)
     if root == "continue":
-        positions[:, [0, 2]] = _planted_ground(
-            model, predicted, observed_root, positions, rotations, rate_hz
+        recent = _root_history(rate_hz)
+        positions[:, [0, 2]] = ground_on_planted_feet(
+            skeleton, model.rows[recent], (observed_root[0][recent], observed_root[1][recent]),
+            predicted, (positions, rotations), rate_hz, CONTACT_MM,
         )
     expmaps = predicted[:, 3:].reshape(len(predicted), -1, 3)
     expmaps[:, 0] = rotmat_to_expmap(rotations.swapaxes(-1, -2))
@@ -793,33 +769,6 @@ def _continuation(
     held_names = tuple(skeleton.joint_names[j] for j in model.held)
     return Continuation(motion, model.predictor.name, skeleton, held_names, model.warnings,
                         method, history_plays_on)
-
-
-def _planted_ground(model: _ModelRows, predicted: np.ndarray, observed_root,
-                    positions: np.ndarray, rotations: np.ndarray, rate_hz: float) -> np.ndarray:
-    """:func:`travel_on_planted_feet` for a continuation: each foot joint's floor is the
-    lowest it went over the last :data:`ROOT_HISTORY_SECONDS`, and the take is grounded
-    where some foot was within :data:`CONTACT_MM` of its floor all that time. (H, W)
-    rows, the observed root (:func:`_global_root`), the continued root (H, 3), (H, 3, 3)
-    -> its ground path (H, 2)."""
-    skeleton = model.skeleton
-    feet = [skeleton.index(name) for name in FEET]
-    recent = model.continuous[_root_history(rate_hz)]
-    heights_seen = forward_kinematics(recent, skeleton)[:, feet, 1]  # (T, F)
-    floors = heights_seen.min(0)
-    grounded = bool(((heights_seen - floors).min(-1) <= CONTACT_MM).all())
-    observed_positions, observed_rotations = observed_root
-    rows = np.concatenate([model.rows[-1:], predicted])
-    local_feet = forward_kinematics(rows, skeleton, zero_root=True)[:, feet]
-    path = travel_on_planted_feet(
-        np.concatenate([observed_positions[-1:, [0, 2]], positions[:, [0, 2]]]),
-        local_feet,
-        np.concatenate([observed_rotations[-1:], rotations]),
-        np.concatenate([observed_positions[-1:, 1], positions[:, 1]]),
-        floors,
-        grounded,
-    )
-    return path[1:]
 
 
 def continue_motion(history: CanonicalMotion, predictor, horizon: int, **options) -> Continuation:

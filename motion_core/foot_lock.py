@@ -2,7 +2,7 @@
 does not slide (foot-skate clean-up, as animators do it by hand), numpy only.
 
 A continuation's legs come from the model or from the take's history played on, its
-root from :func:`motion_core.continuation.travel_on_planted_feet`, which keeps the
+root from :func:`motion_core.travel.ground_on_planted_feet`, which keeps the
 lowest planted foot joint still; every other foot on the ground (the second foot of a
 stance, a foot that slides as the legs come to rest) still drifts. Here:
 

@@ -162,6 +162,7 @@ def cut_measures(
     for label, row in wanted.items():  # no figure at an instant past the horizon
         if row >= len(hips):
             out.update({key: float("nan") for key in out if key.endswith(f"_{label}")})
+    out["truth_against_heading"] = against_heading_share(truth_after, truth_after, height, fps)
     out["model_skate"] = planted_skate(feet, floor, height, fps)
     out["truth_skate"] = planted_skate(truth_feet_after, floor, height, fps)
     out["model_penetration"] = penetration(feet, floor, height)

@@ -5,7 +5,6 @@ from scipy.spatial.transform import Rotation, Slerp
 from motion_core import continuation, datasets, runtime
 from motion_core.continuation import (
     CONTACT_MM,
-    FEET,
     HOLD_Z,
     LATE_HANDOVER_S,
     RAMP_CHOICES_SECONDS,
@@ -26,6 +25,7 @@ from motion_core.root_motion import heading, rows_to_absolute, yaw_matrix
 from motion_core.rotations import expmap_make_continuous, expmap_to_rotmat, geodesic_angle
 from motion_core.sample_takes import walk_cycle
 from motion_core.skeleton import CMU, H36M
+from motion_core.travel import FEET
 
 
 def turning_path(frames=60, turn_per_frame=0.02, speed=40.0):
@@ -151,7 +151,10 @@ def test_legs_held_still_keep_their_planted_foot_where_it_is(skeleton):
     feet = [skeleton.index(name) for name in FEET]
     world = forward_kinematics(got.frames, skeleton)[:, feet]  # absolute root
     drift = np.linalg.norm(world[:, :, [0, 2]] - world[:1, :, [0, 2]], axis=-1).max(0)  # (F,)
-    assert drift.min() < 1e-6  # one foot joint carries the body and stays where it was
+    # One foot joint carries the body: its pivot's push, scaled by how far the history's
+    # root went for what its feet pushed (here the most, MAX_LEG_GAIN: a body carried
+    # along), moves it under 0.1 of the 1.2 m the root had gone in as long.
+    assert drift.min() < 0.1 * 48.0 * 25
     travelled = np.linalg.norm(got.root_positions[-1, [0, 2]] - got.root_positions[0, [0, 2]])
     assert travelled < 0.2 * 48.0 * 25  # pivoting on the foot, not walking on
 
