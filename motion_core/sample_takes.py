@@ -6,6 +6,11 @@ and elbows bend, collarbones point sideways so the arms hang (the zero pose has
 them pointing up). Each joint's local rotation is the shortest arc that turns
 its bone (the offset of a named child) onto the wanted direction, so the same
 description drives the H3.6M and the CMU skeleton.
+
+Each foot is planted while its thigh swings back and lifted (the knee bent) while it
+swings forward; the root's ground path is what the planted foot pushes
+(:func:`motion_core.travel.pushed_steps`), so a planted foot stays where it landed
+and the walking speed is whatever the stride gives (about 1.2 m/s).
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ from motion_core.datasets import MODEL_FPS, SOURCE_FPS
 from motion_core.root_motion import trajectory_to_rows
 from motion_core.rotations import expmap_to_rotmat, rotation_between, rotmat_to_expmap
 from motion_core.skeleton import Skeleton
+from motion_core.travel import foot_offsets
 
 
 def _walk_directions(phase: np.ndarray) -> dict[str, tuple[str, np.ndarray]]:
@@ -26,9 +32,13 @@ def _walk_directions(phase: np.ndarray) -> dict[str, tuple[str, np.ndarray]]:
 
     directions = {}
     for side, sign, x in (("Left", 1.0, 1.0), ("Right", -1.0, -1.0)):
-        swing = sign * np.sin(phase)
+        side_phase = phase if sign > 0 else phase + np.pi  # the right leg half a cycle on
+        swing = np.sin(side_phase)
         thigh = 0.42 * swing
-        knee = 0.15 + 0.55 * np.clip(np.sin(phase * sign + np.pi / 2 + 0.6), 0, None) ** 2
+        # The knee bends through the forward swing (the foot lifted), most as the thigh
+        # passes under the hip, and is done bending before the thigh is furthest forward,
+        # where the foot lands.
+        knee = 0.15 + 0.7 * np.clip(np.cos(side_phase + 0.3), 0, None) ** 2
         arm = -0.35 * swing
         directions[f"{side}UpLeg"] = (f"{side}Leg", sagittal(thigh))
         directions[f"{side}Leg"] = (f"{side}Foot", sagittal(thigh - knee))
@@ -46,8 +56,7 @@ def _walk_directions(phase: np.ndarray) -> dict[str, tuple[str, np.ndarray]]:
 
 
 def walk_cycle(
-    skeleton: Skeleton, seconds: float = 6.0, fps: float = MODEL_FPS,
-    stride_hz: float = 0.9, speed_mm_s: float = 1200.0,
+    skeleton: Skeleton, seconds: float = 6.0, fps: float = MODEL_FPS, stride_hz: float = 0.9
 ) -> np.ndarray:
     """A walk in data-set rows (the root in the data set's own coding, see
     :mod:`motion_core.root_motion`; the hips start 918 mm above the origin,
@@ -57,11 +66,7 @@ def walk_cycle(
     fps_ratio = max(1, int(round(SOURCE_FPS / fps)))  # source frames per row, as the data's
     phase = 2 * np.pi * stride_hz * t
     frames = np.zeros((len(t), skeleton.frame_width))
-    root_positions = np.stack(
-        [25.0 * np.sin(phase), 900.0 + 18.0 * np.cos(2 * phase), speed_mm_s * t], -1
-    )  # side sway, a bob at twice the stride, forward along +Z
     root_rotations = expmap_to_rotmat(np.outer(0.08 * np.sin(phase), [0.0, 1.0, 0.0]))  # yaw
-    frames[:, :6] = trajectory_to_rows(root_positions, root_rotations, skeleton, fps_ratio)
     wanted = _walk_directions(phase)
     global_rot = np.empty((len(t), skeleton.num_joints, 3, 3))
     for j in range(skeleton.num_joints):  # parents first; frames are batched
@@ -80,4 +85,22 @@ def walk_cycle(
             # Data expmaps hold the transpose of the column-form local rotation.
             frames[:, skeleton.expmap_columns(j)] = rotmat_to_expmap(local.swapaxes(-1, -2))
         global_rot[:, j] = parent_rot @ local
+    root_positions = np.zeros((len(t), 3))
+    root_positions[:, 1] = 900.0 + 18.0 * np.cos(2 * phase)  # a bob at twice the stride
+    root_positions[1:, [0, 2]] = np.cumsum(_stance_steps(frames, skeleton, root_rotations,
+                                                         phase), axis=0)
+    frames[:, :6] = trajectory_to_rows(root_positions, root_rotations, skeleton, fps_ratio)
     return frames
+
+
+def _stance_steps(
+    frames: np.ndarray, skeleton: Skeleton, root_rotations: np.ndarray, phase: np.ndarray
+) -> np.ndarray:
+    """The root's ground steps that keep the planted ankle still: the left one while
+    its thigh swings back (the phase's cosine below zero), else the right.
+    (T, W), (T, 3, 3), (T,) -> (T - 1, 2) x/z mm."""
+    offsets = foot_offsets(frames, skeleton, root_rotations)[:, :2]  # LeftFoot, RightFoot
+    left_planted = np.cos((phase[1:] + phase[:-1]) / 2) < 0
+    lowest = np.where(left_planted, 0, 1)
+    pushed = -np.diff(offsets[..., [0, 2]], axis=0)  # (T - 1, 2 feet, 2)
+    return pushed[np.arange(len(lowest)), lowest]

@@ -15,7 +15,10 @@ real-take corpus, ``benchmarks/real_takes.py``):
 * **a walk is not pushed back** -- where the body travelled over the history, a
   step of the lowest foot that would move it back against the way it is going (a
   foot still swinging forward as it lands, legs the model brings together) is
-  dropped (:func:`without_backward`).
+  dropped (:func:`without_backward`); where it did not travel (a dance, a kick), it
+  stays where it is: its feet's shuffles pushed it back and forth on 30-40 % of the
+  frames, further from the truth than standing (the corpus: dance 1.9, kick 1.1 times
+  the truth's travel away, against 1.0 standing).
 
 Axes are the canonical frame's (Y up), lengths mm.
 """
@@ -32,7 +35,8 @@ from motion_core.skeleton import Skeleton
 # of the canonical legs for their size (the corpus); an in-place clip's gain is ~0.
 MAX_LEG_GAIN = 2.0
 # A body whose root covered at least this over the history travels: its steps go on
-# its way, never back (the corpus's walks 1.0-2.0 m/s, a kick shifts at 0.1-0.3 m/s).
+# its way, never back; one that did not (a dance, a kick, a hop on the spot) stays where
+# it is (the corpus's walks 1.0-2.0 m/s, a kick shifts at 0.1-0.3 m/s).
 TRAVELLING_MM_S = 300.0
 
 FEET = ("LeftFoot", "RightFoot", "LeftToeBase", "RightToeBase")
@@ -108,10 +112,13 @@ def ground_on_planted_feet(
     observed_steps = np.diff(positions[:, [0, 2]], axis=0)
     duration = max(len(observed_steps), 1) / rate_hz
     travelling = np.linalg.norm(observed_steps.sum(0)) / duration >= TRAVELLING_MM_S
+    if not travelling:  # a body dancing or shifting its weight on the spot stays there
+        return np.repeat(positions[-1:, [0, 2]], len(continued_rows), axis=0)
     # The gain is that of the rule as it runs after the cut: backward pushes dropped too.
-    pushed = pushed_steps(offsets, positions[:, 1], floors, grounded, contact_mm)
-    if travelling:
-        pushed = without_backward(pushed, _unit(observed_steps))
+    pushed = without_backward(
+        pushed_steps(offsets, positions[:, 1], floors, grounded, contact_mm),
+        _unit(observed_steps),
+    )
     gain = leg_gain(observed_steps, pushed)
     next_positions, next_rotations = continued_root
     rows = np.concatenate([observed_rows[-1:], continued_rows])
@@ -122,9 +129,7 @@ def ground_on_planted_feet(
     steps = gain * pushed_steps(
         foot_offsets(rows, skeleton, all_rotations), all_heights, floors, grounded, contact_mm
     )
-    steps = np.where(np.isfinite(steps), steps, along)
-    if travelling:
-        steps = without_backward(steps, _unit(along))
+    steps = without_backward(np.where(np.isfinite(steps), steps, along), _unit(along))
     return ground[0] + np.cumsum(steps, axis=0)
 
 
