@@ -9,7 +9,7 @@ description drives the H3.6M and the CMU skeleton.
 
 Each foot is planted while its thigh swings back and lifted (the knee bent) while it
 swings forward; the root's ground path is what the planted foot pushes
-(:func:`motion_core.travel.pushed_steps`), so a planted foot stays where it landed
+(as :mod:`motion_core.travel` has it), so a planted foot stays where it landed
 and the walking speed is whatever the stride gives (about 1.2 m/s).
 """
 

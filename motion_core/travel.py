@@ -52,21 +52,26 @@ def foot_offsets(rows: np.ndarray, skeleton: Skeleton, rotations: np.ndarray) ->
 
 def pushed_steps(
     offsets: np.ndarray, heights: np.ndarray, floors: np.ndarray, grounded: bool,
-    contact_mm: float,
+    contact_mm: float, way: np.ndarray,
 ) -> np.ndarray:
-    """The root's ground step where the lowest planted foot joint (within ``contact_mm``
-    of its floor at both ends of the step, or where ``grounded`` the lowest in any case)
-    stays put; NaN for a step with no foot down (a flight). ``offsets`` (1 + H, F, 3)
-    from :func:`foot_offsets`, ``heights`` (1 + H,) the root's, ``floors`` (F,) each foot
+    """The root's ground step where one planted foot joint stays put: of those within
+    ``contact_mm`` of their floor at both ends of the step, the one that pushes the body
+    furthest along ``way`` (H, 2) (in double support the foot bearing the weight, not
+    the one landing while it still swings forward); where none is and the take is
+    ``grounded``, the lowest; else NaN (a flight). ``offsets`` (1 + H, F, 3) from
+    :func:`foot_offsets`, ``heights`` (1 + H,) the root's, ``floors`` (F,) each foot
     joint's. -> (H, 2) x/z."""
     above = heights[:, None] + offsets[..., 1] - floors  # (1 + H, F)
     planted = (above[1:] <= contact_mm) & (above[:-1] <= contact_mm)  # (H, F)
-    if grounded:
-        planted = np.ones_like(planted)
-    lowest = np.argmin(np.where(planted, above[1:], np.inf), axis=-1)  # (H,)
     pushed = -np.diff(offsets[..., [0, 2]], axis=0)  # (H, F, 2) the root's move if f stays
-    steps = np.take_along_axis(pushed, lowest[:, None, None], axis=1)[:, 0]
-    return np.where(planted.any(-1, keepdims=True), steps, np.nan)
+    along = np.einsum("hfi,hi->hf", pushed, way)
+    chosen = np.where(
+        planted.any(-1), np.argmax(np.where(planted, along, -np.inf), axis=-1),
+        np.argmin(above[1:], axis=-1),
+    )
+    steps = np.take_along_axis(pushed, chosen[:, None, None], axis=1)[:, 0]
+    down = planted.any(-1, keepdims=True) | grounded
+    return np.where(down, steps, np.nan)
 
 
 def leg_gain(observed: np.ndarray, pushed: np.ndarray) -> float:
@@ -115,9 +120,10 @@ def ground_on_planted_feet(
     if not travelling:  # a body dancing or shifting its weight on the spot stays there
         return np.repeat(positions[-1:, [0, 2]], len(continued_rows), axis=0)
     # The gain is that of the rule as it runs after the cut: backward pushes dropped too.
+    observed_way = _unit(observed_steps)
     pushed = without_backward(
-        pushed_steps(offsets, positions[:, 1], floors, grounded, contact_mm),
-        _unit(observed_steps),
+        pushed_steps(offsets, positions[:, 1], floors, grounded, contact_mm, observed_way),
+        observed_way,
     )
     gain = leg_gain(observed_steps, pushed)
     next_positions, next_rotations = continued_root
@@ -126,10 +132,12 @@ def ground_on_planted_feet(
     all_heights = np.concatenate([positions[-1:, 1], next_positions[:, 1]])
     ground = np.concatenate([positions[-1:, [0, 2]], next_positions[:, [0, 2]]])
     along = np.diff(ground, axis=0)  # the root continued at the observed speed and turn
+    way = _unit(along)
     steps = gain * pushed_steps(
-        foot_offsets(rows, skeleton, all_rotations), all_heights, floors, grounded, contact_mm
+        foot_offsets(rows, skeleton, all_rotations), all_heights, floors, grounded, contact_mm,
+        way,
     )
-    steps = without_backward(np.where(np.isfinite(steps), steps, along), _unit(along))
+    steps = without_backward(np.where(np.isfinite(steps), steps, along), way)
     return ground[0] + np.cumsum(steps, axis=0)
 
 

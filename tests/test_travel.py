@@ -29,14 +29,19 @@ def test_steps_back_against_the_way_of_travel_are_dropped():
                                [[1.0, 2.0], [1.0, 0.0], [-3.0, 0.0]])
 
 
-def test_the_lowest_planted_foot_pushes_and_a_flight_has_no_push():
-    offsets = np.zeros((4, 2, 3))
+def test_the_planted_foot_pushing_on_pushes_and_a_flight_has_no_push():
+    offsets = np.zeros((4, 3, 3))
     offsets[:, 0, 2] = [0.0, -10.0, -20.0, -30.0]  # foot 0 on the floor, going back
-    offsets[:, 1, 1] = 300.0  # foot 1 in the air
-    offsets[3, 0, 1] = 300.0  # foot 0 lifts for the last step
-    steps = travel.pushed_steps(offsets, np.zeros(4), np.zeros(2), False, CONTACT_MM)
-    np.testing.assert_allclose(steps[:2], [[0.0, 10.0], [0.0, 10.0]])
+    offsets[:, 1, 2] = [0.0, 5.0, 10.0, 15.0]  # foot 1 landing, still swinging forward
+    offsets[:, 1, 1] = [0.0, -1.0, -2.0, 300.0]  # and lower than foot 0
+    offsets[:, 2, 1] = 300.0  # foot 2 in the air
+    offsets[3, 0, 1] = 300.0  # foot 0 lifts for the last step: none is on the floor
+    way = np.tile([0.0, 1.0], (3, 1))
+    steps = travel.pushed_steps(offsets, np.zeros(4), np.full(3, -2.0), False, CONTACT_MM, way)
+    np.testing.assert_allclose(steps[:2], [[0.0, 10.0], [0.0, 10.0]])  # foot 0, not the lowest
     assert np.isnan(steps[2]).all()
+    grounded = travel.pushed_steps(offsets, np.zeros(4), np.full(3, -2.0), True, CONTACT_MM, way)
+    np.testing.assert_allclose(grounded[2], [0.0, 10.0])  # the lowest (foot 0) when grounded
 
 
 def _walk(scale: float = 1.0, in_place: bool = False):
