@@ -10,7 +10,8 @@ body (:mod:`motion_cli.body`), saved as ``DIR/walk_character.blend``. It then
 runs the batch pipeline on them (or on the given .blend, .bvh or data-set
 file): cut at 4 s (60 % of a given take), predict 1 s with the model, key it
 into a new action, add the ghost, render the comparison, and print the error
-table against zero-velocity. ``--images DIR`` copies the strips there as the
+table against zero-velocity and the world-space figures (the hips' travel, the planted
+feet's speed; :mod:`motion_core.world_measures`). ``--images DIR`` copies the strips there as the
 README's pictures: ``comparison_strip.png`` (the bare rig) and
 ``comparison_character.png`` (the body).
 """
@@ -84,6 +85,39 @@ def error_table(errors: dict) -> str:
     return "\n".join(lines)
 
 
+def world_table(world: dict) -> str:
+    """The world-space figures of the result, and the truth's where it has them
+    (:func:`motion_cli.world.world_measures_for_result`; "-" where there is nothing to
+    measure)."""
+
+    def shown(value, scale: float = 1.0, digits: int = 2) -> str:
+        return "-" if value is None else f"{scale * value:.{digits}f}"
+
+    def of_walking_speed(skate) -> str:  # a planted foot's speed, % of the truth's travel
+        travel = world["truth_travel_1s"]
+        return "-" if skate is None or not travel else f"{100 * skate / travel:.1f}"
+
+    rows = [
+        ("hips' ground travel in 1 s (rig heights)",
+         shown(world["model_travel_1s"]), shown(world["truth_travel_1s"])),
+        ("travel error at 400 ms / 1 s (over the truth's travel)",
+         f"{shown(world['model_travel_error_400ms'])} / {shown(world['model_travel_error_1s'])}",
+         "-"),
+        ("frames moving against the truth's heading (%)",
+         shown(world["model_against_heading"], 100, 0),
+         shown(world["truth_against_heading"], 100, 0)),
+        ("hips' height error (% of the rig's height)",
+         shown(world["model_height_error"], 100, 1), "-"),
+        ("planted foot's speed (% of the truth's walking speed)",
+         of_walking_speed(world["model_skate"]), of_walking_speed(world["truth_skate"])),
+        ("deepest foot below the floor (% of the rig's height)",
+         shown(world["model_penetration"], 100, 1), "-"),
+    ]
+    lines = ["| world space | result | truth |", "|---|---|---|"]
+    lines += [f"| {label} | {result} | {truth} |" for label, result, truth in rows]
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m motion_cli.demo", description=__doc__.split("\n")[0]
@@ -118,6 +152,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     print("Joint-position error (MPJPE, mm of the canonical skeleton) against the truth:\n")
     print(error_table(errors))
+    print("\nIn world space, from Blender's evaluated pose against the take:\n")
+    print(world_table(errors["world"]))
     if args.images is not None and args.take is None and not args.no_render:
         args.images.mkdir(parents=True, exist_ok=True)
         for folder in folders:

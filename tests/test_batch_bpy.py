@@ -178,6 +178,7 @@ def test_demo_continues_the_generated_walk(tmp_path, capsys):
     assert demo.main(["--out", str(tmp_path), "--no-render"]) == 0
     printed = capsys.readouterr().out
     assert "| zero-velocity |" in printed and "1000 ms" in printed
+    assert "| planted foot's speed (% of the truth's walking speed) |" in printed
     errors = json.loads((tmp_path / "walk" / "errors.json").read_text())
     assert errors["cut_frame"] == 101 and len(errors["model_error_mm"]) == 25
     assert (tmp_path / "walk.blend").is_file() and (tmp_path / "walk" / "result.blend").is_file()
