@@ -21,7 +21,12 @@ from motion_core.model_edge import ModelInput, predict_rows
 from motion_core.motion import CanonicalMotion
 from motion_core.recipe import FULL_TRUST, Recipe, Trust
 from motion_core.root_motion import rows_to_trajectory
-from motion_core.root_travel import continue_root, planted_ground_path, root_trajectory
+from motion_core.root_travel import (
+    continue_root,
+    ground_on_planted_feet,
+    recent_rows,
+    root_trajectory,
+)
 from motion_core.rotations import rotmat_to_expmap
 from motion_core.seam import blend_seam, toward_pose, trust_ramp
 from motion_core.self_check import check_on_take
@@ -106,10 +111,14 @@ def continue_the_root(work: Work) -> Work:
 
 def travel_on_feet(work: Work) -> Work:
     """The root's ground path moved by what the planted feet push."""
-    positions, rotations = work.root
+    history, (positions, rotations) = work.take.history, work.root
+    recent = recent_rows(history.rate_hz)
+    observed = tuple(part[recent] for part in root_trajectory(history))
     positions = positions.copy()
-    positions[:, [0, 2]] = planted_ground_path(work.take.history, work.take.rows[-1], work.rows,
-                                               positions, rotations)
+    positions[:, [0, 2]] = ground_on_planted_feet(
+        history.skeleton, work.take.rows[recent], observed, work.rows, (positions, rotations),
+        history.rate_hz,
+    )
     return replace(work, root=(positions, rotations))
 
 

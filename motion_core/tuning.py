@@ -79,6 +79,10 @@ class Tuning:
     # ---- feet on the ground (RESULTS.md: Root and feet) ------------------------------
     travel_contact_mm: float = _tuned(
         50.0, "a foot joint this near its floor over the last 2 s carries the body")
+    max_leg_gain: float = _tuned(
+        2.0, "the feet's push scaled onto the root's path: rigs' legs are 0.98-1.18 canonical")
+    travelling_mm_s: float = _tuned(
+        300.0, "a body slower than this over the history stays put: walks 1-2 m/s, a kick 0.1")
     foot_contact_mm: float = _tuned(
         20.0, "a foot this near its floor is on it: held by the foot lock, measured as sliding")
     planted_speed_mm_s: float = _tuned(

@@ -66,6 +66,9 @@ def test_batch_runs_every_input_and_reports_failures(data_root, tmp_path):
         assert errors["frames"][0] > errors["cut_frame"]
         for output in ("result.blend", "errors.svg", "errors.png"):
             assert (out / name / output).is_file()
+        world = errors["world"]  # measured in world space, at 0.4 s only on a 0.4 s horizon
+        assert world["cut_frame"] == errors["cut_frame"] and world["frames"] == 10
+        assert world["model_travel_error_400ms"] >= 0 and world["model_travel_error_1s"] is None
     assert "| cmu_walk.bvh | ok |" in (out / "summary.md").read_text()
 
 
@@ -172,6 +175,7 @@ def test_demo_continues_the_generated_walk(tmp_path, capsys):
     assert demo.main(["--out", str(tmp_path), "--no-render"]) == 0
     printed = capsys.readouterr().out
     assert "| zero-velocity |" in printed and "1000 ms" in printed
+    assert "| planted foot's speed (% of the truth's walking speed) |" in printed
     errors = json.loads((tmp_path / "walk" / "errors.json").read_text())
     assert errors["cut_frame"] == 101 and len(errors["model_error_mm"]) == 25
     assert (tmp_path / "walk.blend").is_file() and (tmp_path / "walk" / "result.blend").is_file()
