@@ -41,7 +41,7 @@ sys.path.insert(0, str(ROOT))
 import bpy  # noqa: E402
 import numpy as np  # noqa: E402
 
-from blender_addon import ghost, mapping, preferences, session  # noqa: E402
+from blender_addon import ghost, mapping, preferences, result_state, session  # noqa: E402
 from blender_addon.rig import scene_fps  # noqa: E402
 from motion_cli.batch import load_input  # noqa: E402
 from motion_core.continuation import (  # noqa: E402
@@ -77,7 +77,7 @@ def continue_take(
 
 def mapped_bones(obj: bpy.types.Object) -> tuple[int, np.ndarray]:
     """The pose-bone indices of the hips bone and of every bone the stored mapping maps."""
-    joints = mapping.stored_mapping(obj.data, obj[session.RESULT]["skeleton"])
+    joints = mapping.stored_mapping(obj.data, result_state.read(obj).skeleton)
     index = {bone.name: i for i, bone in enumerate(obj.pose.bones)}
     return index[joints["Hips"]], np.array(sorted({index[b] for b in joints.values()}))
 

@@ -310,17 +310,31 @@ def validate_mapping(joints: Mapping[str, str], skeleton: str, bone_names: Itera
 
 
 # ---- storage on the armature -----------------------------------------------------
+def _stored_group(armature: Mapping, name: str) -> Mapping:
+    """The custom property ``name`` of ``armature`` as the mapping of skeletons it should
+    be ({} where absent); refuses another kind of value, as an FBX round trip leaves it."""
+    store = armature.get(name, {})
+    if not hasattr(store, "keys") or any(not hasattr(store[key], "keys") for key in store.keys()):
+        raise MappingError(
+            f"{getattr(armature, 'name', 'the armature')}'s custom property {name!r} is a "
+            f"{type(store).__name__}, not a group of bone names per skeleton (an FBX export "
+            "turns custom properties into text): delete it in the armature's Object Data > "
+            "Custom Properties, then map the bones again in the Motion panel's Bone Mapping"
+        )
+    return store
+
+
 def stored_mapping(armature: Mapping, skeleton: str) -> dict[str, str] | None:
     """The mapping saved on ``armature`` (a ``bpy.types.Armature``) for ``skeleton``, if any."""
-    store = armature.get(PROPERTY)
-    if store is None or skeleton not in store:
+    store = _stored_group(armature, PROPERTY)
+    if skeleton not in store:
         return None
     return {joint: str(bone) for joint, bone in dict(store[skeleton]).items() if bone}
 
 
 def stored_confidence(armature: Mapping, skeleton: str) -> tuple[dict[str, str], list[str]]:
     """The levels ({joint: level}) and detection notes saved beside the mapping."""
-    saved = armature.get(CONFIDENCE, {}).get(skeleton, {})
+    saved = _stored_group(armature, CONFIDENCE).get(skeleton, {})
     return {j: str(level) for j, level in dict(saved.get("joints", {})).items()}, [
         str(note) for note in saved.get("notes", [])
     ]
@@ -338,7 +352,7 @@ def store_mapping(
     joints = {joint: bone for joint, bone in joints.items() if bone}
     levels = {joint: (levels or {}).get(joint, USER) for joint in joints}
     for name, value in ((PROPERTY, joints), (CONFIDENCE, {"joints": levels, "notes": list(notes)})):
-        store = armature.get(name, {})
+        store = _stored_group(armature, name)
         store = store.to_dict() if hasattr(store, "to_dict") else dict(store)  # ID properties
         store[skeleton] = value
         armature[name] = store

@@ -2,7 +2,7 @@
 
 import bpy
 
-from . import session
+from . import result_state, session
 
 
 def _targets(context) -> list[bpy.types.Object]:
@@ -140,7 +140,7 @@ class _ResultOperator:
 
     @classmethod
     def poll(cls, context):
-        return context.active_object is not None and session.RESULT in context.active_object
+        return result_state.has(context.active_object)
 
     def execute(self, context):
         try:

@@ -2,7 +2,7 @@
 
 import bpy
 
-from . import session
+from . import result_state
 from .ghost import ghost_of
 
 _handle = None
@@ -14,8 +14,7 @@ def _segments(context) -> list[tuple]:
         return []
     points = []
     for obj in context.visible_objects:
-        state = obj.get(session.RESULT) if obj.type == "ARMATURE" else None
-        ghost = ghost_of(obj) if state else None
+        ghost = ghost_of(obj) if result_state.has(obj) else None
         if ghost is None:
             continue
         for bone in obj.pose.bones:

@@ -5,7 +5,7 @@ import bpy
 from motion_core.humanoid import AGREE, GUESS, NAMES, REQUIRED_JOINTS, STRUCTURE, summarize_levels
 from motion_core.skeleton import get_skeleton
 
-from . import mapping, session
+from . import mapping, result_state, session
 
 # How a joint's bone was decided, as an icon.
 _LEVEL_ICONS = {AGREE: "CHECKMARK", STRUCTURE: "ARMATURE_DATA", NAMES: "SORTALPHA",
@@ -118,7 +118,7 @@ class VIEW3D_PT_motion_continuation(bpy.types.Panel):
         sub.enabled = not settings.use_current_frame
         sub.prop(settings, "cut_frame", text="")
         row = layout.row(align=True)
-        row.prop(settings, "horizon")
+        row.prop(settings, "horizon" if settings.horizon_unit == "SECONDS" else "horizon_frames")
         row.prop(settings, "horizon_unit", text="")
         layout.prop(settings, "root_motion")
         layout.prop(settings, "blend_seconds")
@@ -132,22 +132,21 @@ class VIEW3D_PT_motion_continuation(bpy.types.Panel):
             return
         _mapping_status(layout, obj, settings.skeleton)
         layout.operator("motion.continue_motion", icon="PLAY")
-        state = obj.get(session.RESULT)
-        if state:
+        state = result_state.read(obj)
+        if state is not None:
             row = layout.row(align=True)
             row.operator("motion.apply_continuation", icon="CHECKMARK")
             row.operator("motion.discard_continuation", icon="X")
             _variation_buttons(layout, obj, state)
             shown = session.shown_result(obj)
             box = layout.box()
-            box.label(text=f"{shown['method']} from frame {state['cut_frame']}")
-            errors = list(shown.get("error_mm", []))
+            box.label(text=f"{shown.method} from frame {state.cut_frame}")
+            errors = shown.error_mm
             if errors:
-                scene_errors = list(shown.get("error_scene", []))
-                mean_scene = sum(scene_errors) / len(scene_errors)
+                mean_scene = sum(shown.error_scene) / len(shown.error_scene)
                 box.label(text=f"Mean error {sum(errors) / len(errors):.0f} mm "
                                f"({mean_scene:.3f} units)")
-                seconds = shown["error_seconds"][-1]
+                seconds = shown.error_seconds[-1]
                 box.label(text=f"At the end: {errors[-1]:.0f} mm after {seconds:.2f} s")
             else:
                 box.label(text="No truth after the cut to compare with")
@@ -156,14 +155,13 @@ class VIEW3D_PT_motion_continuation(bpy.types.Panel):
 
 def _variation_buttons(layout, obj, state) -> None:
     """One button per variation, the one playing pressed, with its mean error."""
-    variations = state.get("variations", [])
-    if len(variations) < 2:
+    if len(state.variations) < 2:
         return
     playing = session.playing_variation(obj)
     layout.label(text="Variations (Apply keeps the one playing):")
     row = layout.row(align=True)
-    for number, variation in enumerate(variations, start=1):
-        errors = list(variation["error_mm"])
+    for number, variation in enumerate(state.variations, start=1):
+        errors = variation.error_mm
         text = f"{number}" + (f": {sum(errors) / len(errors):.0f} mm" if errors else "")
         button = row.operator("motion.show_variation", text=text, depress=number == playing)
         button.number = number

@@ -38,9 +38,9 @@ FAMILIES = [
 ]
 
 
-def weights_in_folders(folders) -> tuple[list[str], dict[str, str]]:
-    """The weights files in ``folders`` that load (their names, for the menus) and why each
-    other ``.npz`` is left out (file name -> reason); each file version is read once."""
+def weights_in_folders(folders) -> tuple[list[Path], dict[str, str]]:
+    """The weights files in ``folders`` that load (for the menus) and why each other
+    ``.npz`` is left out (file name -> reason); each file version is read once."""
     from motion_core.runtime.weights import WeightsError, load_weights
 
     names, refused = [], {}
@@ -59,21 +59,23 @@ def weights_in_folders(folders) -> tuple[list[str], dict[str, str]]:
                 except WeightsError as error:
                     _checked[key] = error.problem
             if _checked[key] is None:
-                names.append(path.stem)
+                names.append(path)
             else:
                 refused[path.name] = _checked[key]
     return names, refused
 
 
-def user_models(context=None) -> list[str]:
+def user_models(context=None) -> list[Path]:
     """Weights files in the extra folder that load (a damaged or foreign .npz is left out)."""
     return weights_in_folders(extra_weights_folders(context))[0]
 
 
 def _all_models(context, first: str) -> list[tuple[str, str, str, int]]:
     """Menu items with stable numbers (Blender stores the number): ``first`` gets 0,
-    which is what a property that was never set reads as."""
-    named = FAMILIES + [(n, n, f"Your weights file {n}.npz") for n in user_models(context)]
+    which is what a property that was never set reads as. A user's file is chosen by its
+    path, so one named like a shipped model (``dgcn.npz``) runs itself and has its own id."""
+    named = FAMILIES + [(str(path), f"{path.stem} (your file)", f"Your weights file {path}")
+                        for path in user_models(context)]
     number = {name: 1 + zlib.crc32(name.encode()) % 1_000_000 for name, _, _ in named}
     number[first] = 0
     return [(name, label, text, number[name]) for name, label, text in named]

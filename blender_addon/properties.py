@@ -37,6 +37,11 @@ class MotionSettings(bpy.types.PropertyGroup):
         name="Horizon", default=1.0, min=0.01, max=MAX_HORIZON_SECONDS, soft_max=10.0,
         description="How far to predict; past about 1 s only a take that repeats keeps its pace",
     )
+    # Its own property: a bound in seconds must not clamp a count of frames.
+    horizon_frames: bpy.props.IntProperty(
+        name="Horizon", default=25, min=1, soft_max=250,
+        description="How many scene frames to predict (at most 60 s of them)",
+    )
     horizon_unit: bpy.props.EnumProperty(name="Unit", items=HORIZON_UNITS, default="SECONDS")
     root_motion: bpy.props.EnumProperty(name="Root motion", items=ROOT_ITEMS, default="continue")
     blend_seconds: bpy.props.FloatProperty(
@@ -81,7 +86,7 @@ class MotionSettings(bpy.types.PropertyGroup):
     def horizon_seconds(self, scene) -> float:
         if self.horizon_unit == "SECONDS":
             return self.horizon
-        return self.horizon * scene.render.fps_base / scene.render.fps
+        return self.horizon_frames * scene.render.fps_base / scene.render.fps
 
     def continuation_settings(self, scene) -> ContinuationSettings:
         """The one settings value the core takes; raises ContinuationError if unusable."""

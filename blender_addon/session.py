@@ -17,7 +17,7 @@ target changes nothing. The user's action is never modified.
 from __future__ import annotations
 
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import bpy
 import numpy as np
@@ -41,9 +41,10 @@ from motion_core.retarget import CanonicalMotion, RigBinding
 from motion_core.skeleton import get_skeleton
 from motion_core.timing import ModelClock
 
-from . import actions, ghost, mapping, preferences, rig
+from . import actions, ghost, mapping, preferences, result_state, rig
+from .result_state import ResultState, Variation
 
-RESULT = "motion_continuation"  # custom property on the armature object
+RESULT = result_state.KEY  # the custom property that holds the result state
 SUFFIX = ".continued"
 
 
@@ -59,7 +60,7 @@ class Result:
     error_mm: np.ndarray | None = None  # canonical mm, per row of the model after the cut
     error_scene: np.ndarray | None = None  # the same in scene units
     warnings: list[str] = field(default_factory=list)
-    variations: list[dict] = field(default_factory=list)  # as the result state records them
+    variations: list[dict] = field(default_factory=list)  # action name, method, errors
 
     @property
     def mean_error_mm(self) -> float | None:
@@ -85,12 +86,22 @@ def _source_action(obj: bpy.types.Object) -> bpy.types.Action:
     animation = obj.animation_data
     if animation is None or animation.action is None:
         raise ContinuationError(f"{obj.name} has no animation: key a take on it first")
-    previous = obj.get(RESULT)
-    if previous and animation.action.name in _variation_names(previous):
-        original = bpy.data.actions.get(previous.get("original", ""))
-        if original is not None:
-            return original
+    state = result_state.read(obj)
+    if state is not None and state.number_of(animation.action):
+        return _take_of(obj, state)
     return animation.action
+
+
+def _take_of(obj: bpy.types.Object, state: ResultState) -> bpy.types.Action:
+    """The take behind ``obj``'s result; refuses where it was deleted (the result is then
+    the only copy of the user's keys left)."""
+    if state.take is None:
+        raise ContinuationError(
+            f"{obj.name}'s take {state.take_name} was deleted and its continuation is the only "
+            "copy of its keys left: undo the deletion (Ctrl+Z), or Apply to keep the "
+            "continuation as the armature's action"
+        )
+    return state.take
 
 
 def _take_range(obj: bpy.types.Object, action: bpy.types.Action) -> tuple[float, float]:
@@ -125,6 +136,7 @@ def prepare(
     """Check the input and read the history; raises :class:`ContinuationError`."""
     if obj is None or obj.type != "ARMATURE":
         raise ContinuationError("select an armature (the character's skeleton) to continue")
+    _refuse_ghost(obj)
     try:
         rig.check_armature(obj)
     except ValueError as error:
@@ -203,16 +215,22 @@ def predict_steps(plan: Plan):
     ))
 
 
-def _variation_names(state) -> list[str]:
-    """The actions of a result state, the first variation first (a state saved before
-    there were variations names its one action)."""
-    return [variation["action"] for variation in state.get("variations", [])] or [state["action"]]
+def _refuse_ghost(obj: bpy.types.Object) -> None:
+    """A ghost plays the user's take: continuing or applying on it would write into it."""
+    owner = obj.get(ghost.GHOST_OF)
+    if owner is not None:
+        raise ContinuationError(
+            f"{obj.name} is the ghost of {getattr(owner, 'name', 'a deleted armature')} (it "
+            "shows the take): select the armature itself"
+        )
 
 
-def _own_previous_results(obj: bpy.types.Object) -> list[bpy.types.Action]:
-    state = obj.get(RESULT)
-    found = (bpy.data.actions.get(name) for name in (_variation_names(state) if state else []))
-    return [action for action in found if action is not None]
+def _remove_results(obj: bpy.types.Object, found: list, keep=()) -> None:
+    """Delete ``obj``'s result actions ``found``, but none in ``keep`` and none another
+    object plays or keeps in its result (a Shift+D copy may share them)."""
+    for action in found:
+        if action not in keep and not result_state.referenced_elsewhere(action, obj):
+            bpy.data.actions.remove(action)
 
 
 def variation_name(source: bpy.types.Action, number: int) -> str:
@@ -241,7 +259,8 @@ def commit(plan: Plan, continuations: list[Continuation]) -> Result:
     back as it was and the error re-raised."""
     obj, scene, source, clock = plan.obj, plan.scene, plan.source, plan.clock
     cut = plan.settings.cut_frame
-    stale = _own_previous_results(obj)
+    previous_state = result_state.read(obj)
+    stale = previous_state.actions() if previous_state else []
     previous = obj.animation_data.action
     made = []
     try:
@@ -268,23 +287,24 @@ def commit(plan: Plan, continuations: list[Continuation]) -> Result:
             bpy.data.actions.remove(action)
         raise
     # Past the last check: replace this armature's previous result for good.
-    for action in stale:
-        if action != source and action not in keyed:
-            bpy.data.actions.remove(action)
+    _remove_results(obj, stale, keep=(source, *keyed))
     # Another armature's result of a shared take may hold a name: Blender numbers this one.
     for number, action in enumerate(keyed, start=1):
         action.name = variation_name(source, number)
-        action.use_fake_user = False
-    source.use_fake_user = True  # kept in the file while the result is assigned
-    out.variations = [
-        _variation_state(action.name, continuation.method, error)
+        action.use_fake_user = False  # the copy of the take took the take's
+    variations = tuple(
+        _variation_state(action, continuation.method, error)
         for action, continuation, error in zip(keyed, continuations, errors, strict=True)
+    )
+    out.variations = [
+        {"action": v.action.name, "method": v.method, "error_seconds": list(v.error_seconds),
+         "error_mm": list(v.error_mm), "error_scene": list(v.error_scene)}
+        for v in variations
     ]
     out.error_seconds, out.error_mm, out.error_scene = errors[0] or (None, None, None)
-    obj[RESULT] = {
-        "original": source.name, "model": out.model, "skeleton": out.skeleton,
-        "cut_frame": int(cut), "variations": out.variations, **out.variations[0],
-    }
+    # The state's pointer to the take keeps it in the file while the result plays.
+    result_state.write(obj, ResultState(source, source.name, out.model, out.skeleton,
+                                        int(cut), variations))
     return out
 
 
@@ -301,11 +321,10 @@ def _pace_warning(plan: Plan, continuation: Continuation) -> list[str]:
             "model's lead: History plays the take's own motion on instead)"]
 
 
-def _variation_state(name: str, method: str, error) -> dict:
+def _variation_state(action: bpy.types.Action, method: str, error) -> Variation:
     """What the result state keeps of one variation (the panel reads the one playing)."""
-    seconds, mm, scene = ([], [], []) if error is None else (e.tolist() for e in error)
-    return {"action": name, "method": method, "error_seconds": seconds, "error_mm": mm,
-            "error_scene": scene}
+    errors = ((), (), ()) if error is None else (tuple(e.tolist()) for e in error)
+    return Variation(action, method, *errors)
 
 
 def _measure(plan: Plan, keyed: list[bpy.types.Action], rows: np.ndarray, warnings: list):
@@ -388,78 +407,72 @@ def playing(obj: bpy.types.Object, action: bpy.types.Action):
         actions.assign(obj, previous)
 
 
+def _state(obj: bpy.types.Object, doing: str) -> ResultState:
+    state = result_state.read(obj)
+    if state is None:
+        raise ContinuationError(f"{obj.name} has no continuation{doing}: run Continue Motion")
+    return state
+
+
 def show_variation(obj: bpy.types.Object, number: int) -> bpy.types.Action:
-    """Play the result's variation ``number`` (1 is the default continuation); the
-    result state's action, method and errors become that variation's."""
-    state = obj.get(RESULT)
-    if not state:
-        raise ContinuationError(f"{obj.name} has no continuation: run Continue Motion")
-    variations = state.get("variations", [])
-    if not 1 <= number <= len(variations):
+    """Play the result's variation ``number`` (1 is the default continuation); the panel
+    reports that variation from now on."""
+    state = _state(obj, "")
+    if not 1 <= number <= len(state.variations):
         raise ContinuationError(
-            f"{obj.name}'s continuation has variations 1 to {len(variations)}, not {number}"
+            f"{obj.name}'s continuation has variations 1 to {len(state.variations)}, not {number}"
         )
-    chosen = variations[number - 1].to_dict()
-    action = bpy.data.actions.get(chosen["action"])
+    action = state.variations[number - 1].action
     if action is None:
-        raise ContinuationError(f"variation {number} ({chosen['action']}) is gone; run "
-                                "Continue Motion again")
+        raise ContinuationError(f"variation {number} was deleted; run Continue Motion again")
     actions.assign(obj, action)
-    state.update(chosen)
+    result_state.write(obj, replace(state, shown=number))
     return action
 
 
 def playing_variation(obj: bpy.types.Object) -> int:
     """The number of the result's variation playing now (0 for none)."""
-    state = obj.get(RESULT)
-    names = _variation_names(state) if state else []
+    state = result_state.read(obj)
     action = obj.animation_data.action if obj.animation_data else None
-    return names.index(action.name) + 1 if action is not None and action.name in names else 0
+    return state.number_of(action) if state is not None else 0
 
 
-def shown_result(obj: bpy.types.Object) -> dict:
-    """What the panel reports of the result: the variation playing now (its action,
-    method and errors), however it came to play (Show, or assigned by hand); the
-    result state's own where none of them plays."""
-    state = obj[RESULT]
-    number = playing_variation(obj)
-    variations = state.get("variations", [])
-    return variations[number - 1].to_dict() if number and variations else state.to_dict()
+def shown_result(obj: bpy.types.Object) -> Variation:
+    """What the panel reports of the result: the variation playing now, however it came
+    to play (Show, or assigned by hand); the one shown last where none of them plays."""
+    state = _state(obj, "")
+    return state.variations[(playing_variation(obj) or state.shown) - 1]
 
 
 def apply_continuation(obj: bpy.types.Object) -> bpy.types.Action:
-    """Write the playing variation's keys after the cut into the original action, assign
-    it, and remove every variation and the ghost."""
-    state = obj.get(RESULT)
-    if not state:
-        raise ContinuationError(f"{obj.name} has no continuation to apply: run Continue Motion")
-    original = bpy.data.actions.get(state["original"])
-    number = playing_variation(obj)
-    kept = _variation_names(state)[number - 1] if number else state["action"]
-    continued = bpy.data.actions.get(kept)
-    if original is None or continued is None:
-        raise ContinuationError("the continuation's actions are gone; run Continue Motion again")
-    actions.merge_after_cut(original, continued, state["cut_frame"], obj)
-    _finish(obj, original)
-    return original
+    """Write the playing variation's keys after the cut into the take, assign it, and
+    remove every variation and the ghost. Where the take was deleted, the variation
+    (the user's keys up to the cut, the prediction after) stays as the armature's action."""
+    state = _state(obj, " to apply")
+    kept = state.variations[(playing_variation(obj) or state.shown) - 1].action
+    if kept is None:
+        raise ContinuationError("the continuation's action was deleted; run Continue Motion again")
+    if state.take is None:
+        actions.assign(obj, kept)
+        _finish(obj, state, kept)
+        return kept
+    actions.merge_after_cut(state.take, kept, state.cut_frame, obj)
+    _finish(obj, state, state.take)
+    return state.take
 
 
-def discard_continuation(obj: bpy.types.Object) -> bpy.types.Action | None:
-    """Give the armature its original action back and remove the result and ghost."""
-    state = obj.get(RESULT)
-    if not state:
-        raise ContinuationError(f"{obj.name} has no continuation to discard")
-    original = bpy.data.actions.get(state["original"])
-    _finish(obj, original)
-    return original
+def discard_continuation(obj: bpy.types.Object) -> bpy.types.Action:
+    """Give the armature its take back and remove the result and ghost; refuses where the
+    take was deleted (the result is the only copy of its keys left)."""
+    state = _state(obj, " to discard")
+    take = _take_of(obj, state)
+    _finish(obj, state, take)
+    return take
 
 
-def _finish(obj, original) -> None:
-    """Give the armature ``original`` and remove every variation, the ghost and the state."""
-    if original is not None:
-        actions.assign(obj, original)
-    for action in _own_previous_results(obj):
-        if action != original:
-            bpy.data.actions.remove(action)
+def _finish(obj, state: ResultState, kept: bpy.types.Action) -> None:
+    """Give the armature ``kept`` and remove every other variation, the ghost and the state."""
+    actions.assign(obj, kept)
+    _remove_results(obj, state.actions(), keep=(kept,))
     ghost.remove_ghost(obj)
-    del obj[RESULT]
+    result_state.clear(obj)

@@ -7,7 +7,7 @@ bpy = pytest.importorskip("bpy")
 
 from action_keys import snapshot  # noqa: E402
 
-from blender_addon import actions, mapping, session  # noqa: E402
+from blender_addon import actions, mapping, result_state, session  # noqa: E402
 from blender_addon.ghost import GHOST_OF, ghost_of  # noqa: E402
 from motion_core import datasets  # noqa: E402
 from motion_core.root_motion import rows_to_absolute  # noqa: E402
@@ -86,8 +86,8 @@ def test_continue_motion_keeps_the_original_and_adds_a_ghost(scene, walking):
 def test_reported_error_is_the_mpjpe_of_the_two_actions(scene, walking):
     obj = make_rig(scene, walking)
     assert run_operator(scene, "constant-velocity") == {"FINISHED"}
-    state = obj[session.RESULT]
-    reported = np.array(state["error_scene"])
+    state = result_state.read(obj).variations[0]
+    reported = np.array(state.error_scene)
     ghost = ghost_of(obj)
     root = obj.pose.bones[0].name
     independent = []
@@ -104,7 +104,7 @@ def test_reported_error_is_the_mpjpe_of_the_two_actions(scene, walking):
             )
         independent.append(np.linalg.norm(heads[0] - heads[1], axis=-1).mean())
     np.testing.assert_allclose(reported, independent, rtol=1e-4, atol=1e-6)
-    np.testing.assert_allclose(np.array(state["error_mm"]), reported / 0.001, rtol=1e-6)
+    np.testing.assert_allclose(np.array(state.error_mm), reported / 0.001, rtol=1e-6)
 
 
 def test_apply_writes_into_the_original_and_discard_restores(scene, walking):

@@ -9,7 +9,7 @@ bpy = pytest.importorskip("bpy")
 
 from action_keys import snapshot  # noqa: E402
 
-from blender_addon import actions, session  # noqa: E402
+from blender_addon import actions, result_state, session  # noqa: E402
 from motion_core.root_motion import rows_to_absolute  # noqa: E402
 from motion_core.sample_takes import walk_cycle  # noqa: E402
 from motion_core.skeleton import H36M  # noqa: E402
@@ -75,7 +75,7 @@ def test_two_armatures_sharing_one_action_each_keep_their_result(scene):
     assert all(a.name.startswith("walk.continued") for a in results)
     assert bpy.data.actions.get("walk") is not None  # the user's take, untouched
     for obj in (first, second):
-        assert obj[session.RESULT]["action"] == obj.animation_data.action.name
+        assert result_state.read(obj).variations[0].action == obj.animation_data.action
     # Discarding one leaves the other's result alone.
     session.discard_continuation(first)
     assert first.animation_data.action.name == "walk"
@@ -143,10 +143,8 @@ def test_nan_keys_after_the_cut_leave_finite_errors_and_say_so(scene):
     result = session.continue_armature(obj, scene, settings())
     assert result.error_mm is not None and np.all(np.isfinite(result.error_mm))
     assert len(result.error_mm) < 25 and any("NaN" in w for w in result.warnings)
-    stored = obj[session.RESULT]
-    assert all(np.isfinite(stored["error_mm"])) and len(stored["error_seconds"]) == len(
-        stored["error_mm"]
-    )
+    stored = result_state.read(obj).variations[0]
+    assert all(np.isfinite(stored.error_mm)) and len(stored.error_seconds) == len(stored.error_mm)
 
 
 def test_a_minute_keeps_the_hips_above_the_floor(scene):

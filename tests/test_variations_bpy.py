@@ -10,7 +10,7 @@ bpy = pytest.importorskip("bpy")
 
 from action_keys import snapshot  # noqa: E402
 
-from blender_addon import panels, session  # noqa: E402
+from blender_addon import panels, result_state, session  # noqa: E402
 from blender_addon.ghost import ghost_of  # noqa: E402
 from motion_core.root_motion import rows_to_absolute  # noqa: E402
 from motion_core.sample_takes import walk_cycle  # noqa: E402
@@ -86,12 +86,12 @@ def test_each_variation_is_its_own_action_and_the_first_is_the_default(addon_sce
     assert continued_actions() == NAMES
     assert walker.animation_data.action == result.action == bpy.data.actions[NAMES[0]]
     assert keys_of(result.action, walker) == default_keys
-    state = walker[session.RESULT]
-    assert [v["action"] for v in state["variations"]] == NAMES == [
+    state = result_state.read(walker)
+    assert [v.action.name for v in state.variations] == NAMES == [
         v["action"] for v in result.variations
     ]
-    assert all(len(v["error_mm"]) == 50 for v in state["variations"])
-    means = [np.mean(v["error_mm"]) for v in state["variations"]]
+    assert all(len(v.error_mm) == 50 for v in state.variations)
+    means = [np.mean(v.error_mm) for v in state.variations]
     assert len(set(np.round(means, 3))) == 3  # three different motions
     assert keys_of(original, walker) == before  # the user's take is untouched
     assert session.playing_variation(walker) == 1
@@ -102,19 +102,17 @@ def test_show_variation_plays_another_and_apply_keeps_it(addon_scene, walker):
     session.continue_armature(walker, addon_scene, settings(3))
     assert bpy.ops.motion.show_variation(number=2) == {"FINISHED"}
     second = bpy.data.actions[NAMES[1]]
-    state = walker[session.RESULT]
+    state = result_state.read(walker)
     assert walker.animation_data.action == second and session.playing_variation(walker) == 2
-    assert state["action"] == NAMES[1]
-    assert list(state["error_mm"]) == list(state["variations"][1]["error_mm"])
-    assert state["method"] == state["variations"][1]["method"] != state["variations"][0]["method"]
+    assert state.shown == 2 and session.shown_result(walker) == state.variations[1]
+    assert state.variations[1].method != state.variations[0].method
     with pytest.raises(session.ContinuationError, match="variations 1 to 3, not 4"):
         session.show_variation(walker, 4)
     # Assigned by hand (the action editor), the third plays: the panel reports the third.
     walker.animation_data.action = bpy.data.actions[NAMES[2]]
     shown = session.shown_result(walker)
-    assert shown["method"] == state["variations"][2]["method"] != state["method"]
-    assert list(shown["error_mm"]) == list(state["variations"][2]["error_mm"])
-    assert f"{shown['method']} from frame {CUT}" in panel_labels(addon_scene)
+    assert shown == state.variations[2] and shown.method != state.variations[1].method
+    assert f"{shown.method} from frame {CUT}" in panel_labels(addon_scene)
     session.show_variation(walker, 2)
     expected = {c: keys for c, keys in snapshot(second, walker).items()}
     assert bpy.ops.motion.apply_continuation() == {"FINISHED"}
@@ -143,7 +141,7 @@ def test_running_again_replaces_every_variation(addon_scene, walker):
     session.show_variation(walker, 3)  # a variation playing: the take is still the source
     result = session.continue_armature(walker, addon_scene, settings(2))
     assert continued_actions() == NAMES[:2]
-    assert walker[session.RESULT]["original"] == original.name
+    assert result_state.read(walker).take == original
     assert walker.animation_data.action == result.action == bpy.data.actions[NAMES[0]]
     session.continue_armature(walker, addon_scene, settings(1))
     assert continued_actions() == NAMES[:1]
@@ -154,4 +152,4 @@ def test_the_panel_setting_reaches_the_core_and_the_operator_makes_them(addon_sc
     panel.model, panel.horizon, panel.variations = "dgcn", 2.0, 4
     assert panel.continuation_settings(addon_scene).variations == 4
     assert bpy.ops.motion.continue_motion() == {"FINISHED"}
-    assert len(walker[session.RESULT]["variations"]) == 4
+    assert len(result_state.read(walker).variations) == 4
