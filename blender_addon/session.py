@@ -105,12 +105,13 @@ def _take_of(obj: bpy.types.Object, state: ResultState) -> bpy.types.Action:
 
 
 def _take_range(obj: bpy.types.Object, action: bpy.types.Action) -> tuple[float, float]:
-    """First and last keyed frame of the take; refuses a take without keys."""
+    """First and last key of the take (not a manual frame range: past its keys there is
+    no truth); refuses a take without keys."""
     if not any(len(curve.keyframe_points) for curve in actions.fcurves_of(action, obj)):
         raise ContinuationError(
             f"{obj.name}'s action {action.name} has no keys: key a take on it first"
         )
-    return actions.frame_range(action)
+    return actions.key_range(action, obj)
 
 
 @dataclass
@@ -445,9 +446,11 @@ def shown_result(obj: bpy.types.Object) -> Variation:
 
 
 def apply_continuation(obj: bpy.types.Object) -> bpy.types.Action:
-    """Write the playing variation's keys after the cut into the take, assign it, and
-    remove every variation and the ghost. Where the take was deleted, the variation
-    (the user's keys up to the cut, the prediction after) stays as the armature's action."""
+    """Write the playing variation's channels into the take (the continuation after the
+    cut, and the keys before it as the variation holds them, split at the cut and with
+    any edit made there), assign it, and remove every variation and the ghost. Where the
+    take was deleted, the variation (the user's keys up to the cut, the prediction after)
+    stays as the armature's action."""
     state = _state(obj, " to apply")
     kept = state.variations[(playing_variation(obj) or state.shown) - 1].action
     if kept is None:
@@ -456,7 +459,8 @@ def apply_continuation(obj: bpy.types.Object) -> bpy.types.Action:
         actions.assign(obj, kept)
         _finish(obj, state, kept)
         return kept
-    actions.merge_after_cut(state.take, kept, state.cut_frame, obj)
+    # The variation's keys, those at or before the cut too: edits made there are kept.
+    actions.copy_channels(state.take, kept, state.cut_frame, obj)
     _finish(obj, state, state.take)
     return state.take
 

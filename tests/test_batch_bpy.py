@@ -145,9 +145,9 @@ prefs.weights_folder = folder
 prefs.default_model = "dgcn"
 fresh = bpy.data.scenes.new("Fresh")
 assert fresh.motion_continuation.model == "dgcn", fresh.motion_continuation.model
-fresh.motion_continuation.model = "mine"
+fresh.motion_continuation.model = os.path.join(folder, "mine.npz")  # a file is its path
 try:
-    fresh.motion_continuation.model = "broken"
+    fresh.motion_continuation.model = os.path.join(folder, "broken.npz")
     raise AssertionError("a broken weights file was offered")
 except TypeError:
     pass

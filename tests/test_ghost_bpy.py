@@ -279,6 +279,8 @@ def bezier_take(obj, step: int = 6) -> None:
 
 
 def test_apply_keeps_bezier_keys_and_handles_before_the_cut_bit_identical(scene):
+    """All but the last key before the cut exactly; that one's right handle (and handle
+    types) only where its segment is split at the cut (a flat one needs no split)."""
     obj = walker("YXZ")
     bezier_take(obj)
     original = obj.animation_data.action
@@ -288,12 +290,15 @@ def test_apply_keeps_bezier_keys_and_handles_before_the_cut_bit_identical(scene)
     session.apply_continuation(obj)
     assert obj.animation_data.action == original
     results.append(snapshot(original, obj))
+    split = {"handle_right", "handle_left_type", "handle_right_type"}
     for after in results:  # the continued take, then the applied one
         for channel, keys in before.items():
-            kept = keys["co"][:, 0] <= CUT
+            kept = int(np.count_nonzero(keys["co"][:, 0] <= CUT))
+            flat = np.ptp(keys["co"][:, 1]) == 0
             for attribute, values in keys.items():
+                same = kept if flat or attribute not in split else kept - 1
                 np.testing.assert_array_equal(
-                    after[channel][attribute][: kept.sum()], values[kept], f"{channel} {attribute}"
+                    after[channel][attribute][:same], values[:same], f"{channel} {attribute}"
                 )
 
 
