@@ -19,6 +19,10 @@ import numpy as np
 _KEY_FLOATS = {"co": 2, "handle_left": 2, "handle_right": 2, "back": 1, "amplitude": 1, "period": 1}
 _KEY_ENUMS = ("interpolation", "handle_left_type", "handle_right_type", "easing", "type")
 _LAYERED = bpy.app.version >= (4, 4, 0)  # slotted, layered actions
+TRANSFORM = ("location", "rotation_quaternion", "rotation_euler", "rotation_axis_angle", "scale")
+# What moves an object itself: its transform and its delta transform.
+OBJECT_TRANSFORM = (*TRANSFORM, "delta_location", "delta_rotation_euler",
+                    "delta_rotation_quaternion", "delta_scale")
 _SAME_FRAME = 1e-4  # keys this close to the cut are at it
 
 
@@ -35,6 +39,19 @@ def slot_for(action: bpy.types.Action, obj: bpy.types.Object, create: bool = Fal
     if len(action.slots):
         return action.slots[0]
     return action.slots.new(id_type="OBJECT", name=obj.name) if create else None
+
+
+def unslotted(obj: bpy.types.Object) -> bool:
+    """Whether ``obj`` is given an action but none of its slots (4.4+), so that it plays
+    nothing of it: the action's channels animate other objects."""
+    animation = obj.animation_data
+    return bool(_LAYERED and animation is not None and animation.action is not None
+                and len(animation.action.slots) and animation.action_slot is None)
+
+
+def layer_count(action: bpy.types.Action) -> int:
+    """How many layers the action stacks (an action before layers has one)."""
+    return len(action.layers) if _LAYERED else 1
 
 
 def fcurves_of(action: bpy.types.Action, obj: bpy.types.Object, create: bool = False):
@@ -315,6 +332,17 @@ def merge_after_cut(target, source, cut_frame: float, obj: bpy.types.Object) -> 
         write_keys(existing, _concatenate(own, later), verbatim=len(own["co"]))
 
 
+def hold_after_cut(action, cut_frame: float, obj: bpy.types.Object, paths) -> None:
+    """``obj``'s channels in ``action`` whose data path is in ``paths`` end at the cut
+    (:func:`keys_to_cut`) and hold their value there: a take's later keys are its truth."""
+    for curve in fcurves_of(action, obj):
+        if curve.data_path in paths and len(curve.keyframe_points):
+            own = keys_to_cut(curve, cut_frame)
+            _restrict_modifiers(curve, cut_frame)
+            curve.extrapolation = "CONSTANT"
+            write_keys(curve, own)
+
+
 def copy_channels(target, source, cut_frame: float, obj: bpy.types.Object) -> None:
     """Every channel ``source`` animates gets ``source``'s keys in ``target`` (made where
     ``target`` lacks it), handles as they are; ``target``'s modifiers on it act up to the
@@ -327,6 +355,7 @@ def copy_channels(target, source, cut_frame: float, obj: bpy.types.Object) -> No
             group = curve.group.name if curve.group else None
             existing = new_fcurve(target_curves, curve.data_path, curve.array_index, group)
         _restrict_modifiers(existing, cut_frame)
+        existing.extrapolation = curve.extrapolation
         write_keys(existing, read_keys(curve))
 
 

@@ -37,8 +37,7 @@ SUFFIX = "_ghost"
 GHOST_COLOR = (0.2, 0.85, 1.0, 1.0)  # cyan RGBA: the truth; the prediction keeps its colours
 _ADDON_PREFIX = "motion_"  # custom properties of this add-on (its result, the ghost's link)
 
-_TRANSFORM = ("location", "rotation_quaternion", "rotation_euler", "rotation_axis_angle", "scale")
-_DELTA = ("delta_location", "delta_rotation_euler", "delta_rotation_quaternion", "delta_scale")
+_TRANSFORM = actions.TRANSFORM  # of the object, and of each pose bone
 _PARENTING = ("parent", "parent_type", "parent_bone", "matrix_parent_inverse")
 # Writable pose-bone values that shape the pose besides its transform (IK limits,
 # B-Bone curves), as this Blender version spells them.
@@ -73,7 +72,7 @@ def _collection(scene: bpy.types.Scene) -> bpy.types.Collection:
 def _transform_animated(obj: bpy.types.Object, action: bpy.types.Action) -> bool:
     """Whether ``action``, or the one ``obj`` plays now, keys ``obj``'s own location,
     rotation or scale (deltas included)."""
-    paths = set(_TRANSFORM + _DELTA)
+    paths = set(actions.OBJECT_TRANSFORM)
     playing = obj.animation_data.action if obj.animation_data else None
     return any(
         curve.data_path in paths
@@ -204,7 +203,7 @@ def _sync(obj: bpy.types.Object, ghost: bpy.types.Object, action: bpy.types.Acti
 
 def _copy_values(obj: bpy.types.Object, ghost: bpy.types.Object) -> None:
     """The transform values of the object and of each pose bone."""
-    for name in _TRANSFORM + _DELTA:
+    for name in actions.OBJECT_TRANSFORM:
         setattr(ghost, name, getattr(obj, name))
     for bone in obj.pose.bones:
         twin = ghost.pose.bones[bone.name]

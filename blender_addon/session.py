@@ -45,6 +45,8 @@ from . import actions, ghost, mapping, preferences, result_state, rig
 from .result_state import ResultState, Variation
 
 RESULT = result_state.KEY  # the custom property that holds the result state
+_MOTION_SAMPLES = 50  # instants after the cut at which the object must hold still
+_HELD_STILL = 1e-5  # scene units (and matrix entries): float noise, not motion
 SUFFIX = ".continued"
 
 
@@ -142,7 +144,9 @@ def prepare(
         rig.check_armature(obj)
     except ValueError as error:
         raise ContinuationError(str(error)) from None
+    _refuse_tweak_mode(obj)
     source = _source_action(obj)
+    _refuse_what_a_plain_action_cannot_play(obj, source, scene)
     start_frame, end_frame = _take_range(obj, source)
     cut = settings.cut_frame
     if not start_frame <= cut <= end_frame:
@@ -226,6 +230,58 @@ def _refuse_ghost(obj: bpy.types.Object) -> None:
         )
 
 
+def _refuse_tweak_mode(obj: bpy.types.Object) -> None:
+    animation = obj.animation_data
+    if animation is not None and animation.use_tweak_mode:
+        raise ContinuationError(
+            f"{obj.name}'s NLA is in tweak mode (a strip's action is being edited): leave it "
+            "(Tab in the NLA editor) first; nothing was changed"
+        )
+
+
+def _refuse_what_a_plain_action_cannot_play(obj, source, scene) -> None:
+    """The history is the evaluated pose; the result plays as one plain action in the
+    take's place. Where that could not reproduce the pose before the cut (or would move
+    where it should hold), refuse, saying what to change."""
+    animation = obj.animation_data
+    if actions.unslotted(obj):
+        raise ContinuationError(
+            f"{obj.name} is given {source.name} but none of its slots, so it plays nothing of "
+            f"it: pick {obj.name}'s slot in the Action editor, or give it its own action"
+        )
+    tracks = [t for t in animation.nla_tracks if not t.mute and len(t.strips)]
+    if animation.use_nla and tracks:
+        raise ContinuationError(
+            f"{obj.name}'s NLA track {tracks[0].name} plays with its action and the "
+            "continuation plays as one action alone: mute the NLA tracks, or bake them into "
+            "one action (Object > Animation > Bake Action) first"
+        )
+    if animation.action_influence != 1.0 or animation.action_blend_type != "REPLACE":
+        raise ContinuationError(
+            f"{obj.name}'s action plays at influence {animation.action_influence:g}, blend "
+            f"{animation.action_blend_type.title()}, and the continuation would replace the "
+            "pose: set the influence to 1 and the blending to Replace (NLA editor), or bake"
+        )
+    if actions.layer_count(source) > 1:
+        raise ContinuationError(
+            f"{source.name} has {actions.layer_count(source)} layers: bake them into one first"
+        )
+    render = scene.render
+    if render.frame_map_old != render.frame_map_new:
+        raise ContinuationError(
+            f"the scene remaps time ({render.frame_map_old} -> {render.frame_map_new}, Output "
+            "> Time Stretching) and the continuation is keyed in the take's frames: set both "
+            "to the same value while continuing"
+        )
+    loose = [b.name for b in obj.data.bones if b.parent and not b.use_inherit_rotation]
+    if loose:
+        raise ContinuationError(
+            f"{obj.name}'s bones {', '.join(loose[:4])} do not inherit rotation and the "
+            "continuation is keyed as if they did: turn Inherit Rotation on for them (Bone > "
+            "Relations), or bake the take onto a rig that inherits"
+        )
+
+
 def _remove_results(obj: bpy.types.Object, found: list, keep=()) -> None:
     """Delete ``obj``'s result actions ``found``, but none in ``keep`` and none another
     object plays or keeps in its result (a Shift+D copy may share them)."""
@@ -249,6 +305,8 @@ def _key_variation(plan: Plan, continuation: Continuation, made: list) -> bpy.ty
     continued = source.copy()
     made.append(continued)
     actions.merge_after_cut(continued, keyed, cut, obj)
+    # The keys are for the object where it stands at the cut: it holds there.
+    actions.hold_after_cut(continued, cut, obj, actions.OBJECT_TRANSFORM)
     bpy.data.actions.remove(keyed)
     made.remove(keyed)
     return continued
@@ -267,6 +325,7 @@ def commit(plan: Plan, continuations: list[Continuation]) -> Result:
     try:
         keyed = [_key_variation(plan, continuation, made) for continuation in continuations]
         actions.assign(obj, keyed[0])
+        _refuse_outside_motion(plan)
         first = continuations[0]
         keys = clock.key_frames(cut, plan.horizon)
         out = Result(keyed[0], first.model, plan.binding.skeleton.name, cut,
@@ -307,6 +366,31 @@ def commit(plan: Plan, continuations: list[Continuation]) -> Result:
     result_state.write(obj, ResultState(source, source.name, out.model, out.skeleton,
                                         int(cut), variations))
     return out
+
+
+def _refuse_outside_motion(plan: Plan) -> None:
+    """The keys are for the object standing where it is at the cut; refuses where
+    something its action does not key (an animated parent, a constraint, a driver) moves
+    it after the cut, as the result plays."""
+    obj, cut = plan.obj, plan.settings.cut_frame
+    frames = np.unique(np.linspace(cut, cut + plan.clock.frames_per_row * plan.horizon,
+                                   _MOTION_SAMPLES).round())
+    current = plan.scene.frame_current, plan.scene.frame_subframe
+    try:
+        worlds = []
+        for frame in frames:
+            plan.scene.frame_set(int(frame))
+            worlds.append(np.array(obj.matrix_world))
+    finally:
+        plan.scene.frame_set(current[0], subframe=current[1])
+    moved = np.abs(np.array(worlds) - worlds[0]).max()
+    if moved > _HELD_STILL:
+        cause = f"its parent {obj.parent.name}" if obj.parent else "a constraint or driver"
+        raise ContinuationError(
+            f"{obj.name} moves after the cut by what its action does not key ({cause}) and "
+            "the continuation is keyed for it standing where it is at the cut: hold that "
+            "still after the cut, or bake the object's motion into its action first"
+        )
 
 
 def _pace_warning(plan: Plan, continuation: Continuation) -> list[str]:
@@ -409,6 +493,8 @@ def playing(obj: bpy.types.Object, action: bpy.types.Action):
 
 
 def _state(obj: bpy.types.Object, doing: str) -> ResultState:
+    if doing:  # an operation, not the panel's report
+        _refuse_tweak_mode(obj)
     state = result_state.read(obj)
     if state is None:
         raise ContinuationError(f"{obj.name} has no continuation{doing}: run Continue Motion")
@@ -418,7 +504,7 @@ def _state(obj: bpy.types.Object, doing: str) -> ResultState:
 def show_variation(obj: bpy.types.Object, number: int) -> bpy.types.Action:
     """Play the result's variation ``number`` (1 is the default continuation); the panel
     reports that variation from now on."""
-    state = _state(obj, "")
+    state = _state(obj, " to show")
     if not 1 <= number <= len(state.variations):
         raise ContinuationError(
             f"{obj.name}'s continuation has variations 1 to {len(state.variations)}, not {number}"

@@ -14,7 +14,7 @@ bpy = pytest.importorskip("bpy")
 
 from action_keys import snapshot  # noqa: E402
 
-from blender_addon import actions, session  # noqa: E402
+from blender_addon import actions, result_state, session  # noqa: E402
 from blender_addon.ghost import COLLECTION, GHOST_OF, ensure_ghost, ghost_of  # noqa: E402
 from motion_core.continuation import ContinuationSettings  # noqa: E402
 from motion_core.root_motion import rows_to_absolute  # noqa: E402
@@ -169,9 +169,15 @@ def test_the_ghost_copies_constraints_drivers_properties_and_inherit_flags(scene
         key(curves, 'pose.bones["hand_target"].location', axis, frames, travels)
     names = [b.name for b in obj.pose.bones]
     truth = world_matrices(obj, names, AFTER)
+    # Continue Motion refuses bones that do not inherit: continued with them inheriting,
+    # the ghost is then made again from the rig as the take plays on it.
+    loose = obj.data.bones["RightForeArm"], obj.data.bones["RightLeg"]
+    loose[0].use_inherit_rotation, loose[1].inherit_scale = True, "FULL"
     continue_take(obj, scene)
-    result = continue_take(obj, scene, "constant-velocity")  # the ghost made again
-    switch = actions.fcurves_of(result.action, obj).find('["ik_fk"]')
+    continue_take(obj, scene, "constant-velocity")
+    loose[0].use_inherit_rotation, loose[1].inherit_scale = False, "NONE"
+    ensure_ghost(obj, result_state.read(obj).take, scene)
+    switch = actions.fcurves_of(obj.animation_data.action, obj).find('["ik_fk"]')
     for point in switch.keyframe_points:
         point.co.y = 0.0  # the armature now plays FK; the truth still reaches by IK
     switch.update()
@@ -221,7 +227,13 @@ def test_the_ghost_plays_the_objects_own_motion_from_the_original(scene):
     key(curves, "rotation_euler", 2, frames, (0.0, 0.2, 0.6, 0.5))
     names = [b.name for b in obj.pose.bones]
     truth = world_matrices(obj, names, AFTER)
+    # Continue Motion refuses a parent that moves after the cut: continued with it still,
+    # the ghost is then made again with the parent playing its motion.
+    moving = mover.animation_data.action, getattr(mover.animation_data, "action_slot", None)
+    mover.animation_data.action = None
     result = continue_take(obj, scene)
+    actions.assign(mover, *moving)
+    ensure_ghost(obj, result_state.read(obj).take, scene)
     continued = actions.fcurves_of(result.action, obj)
     for curve in [c for c in continued if c.data_path in {"location", "rotation_euler"}]:
         continued.remove(curve)
