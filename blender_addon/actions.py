@@ -138,7 +138,7 @@ _BEZIER, _LINEAR, _CONSTANT = (_enum("interpolation", n) for n in ("BEZIER", "LI
 _FREE = _enum("handle_left_type", "FREE")
 _EASING_STEP = 1.0  # frames between the Bezier keys that stand for an easing's segment
 _SLOPE_STEP = 0.02  # frames: an easing's slope by differences (float32 values: not finer)
-_EASING_HALVINGS = 5  # down to 1/32 frame where an easing's keys miss it (elastic, bounce)
+_EASING_HALVINGS = 6  # to 1/64 frame where keys miss it (elastic); Blender merges keys < 0.01 apart
 _FLAT = 1e-6  # relative: a segment this level is flat to float32 precision
 
 

@@ -146,6 +146,7 @@ def prepare(
         raise ContinuationError(str(error)) from None
     _refuse_tweak_mode(obj)
     source = _source_action(obj)
+    _refuse_linked(obj, source)
     _refuse_what_a_plain_action_cannot_play(obj, source, scene)
     start_frame, end_frame = _take_range(obj, source)
     cut = settings.cut_frame
@@ -237,6 +238,18 @@ def _refuse_tweak_mode(obj: bpy.types.Object) -> None:
             f"{obj.name}'s NLA is in tweak mode (a strip's action is being edited): leave it "
             "(Tab in the NLA editor) first; nothing was changed"
         )
+
+
+def _refuse_linked(obj: bpy.types.Object, source: bpy.types.Action) -> None:
+    """A linked armature cannot keep a result, and a linked take cannot take Apply's keys
+    (they would be lost on reload)."""
+    for block, what in ((obj, obj.name), (source, f"{obj.name}'s take {source.name}")):
+        if block.library is not None:
+            raise ContinuationError(
+                f"{what} is linked from {block.library.filepath} and cannot be changed here: "
+                "make it local (Object > Relations > Make Local, or the Action editor's "
+                "Make Local for the action) or continue it in its own file"
+            )
 
 
 def _refuse_what_a_plain_action_cannot_play(obj, source, scene) -> None:

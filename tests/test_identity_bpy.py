@@ -140,3 +140,25 @@ def test_a_horizon_in_frames_goes_past_60_frames(walker):
     props.horizon_frames = 25 * 61  # past 60 s: refused, saying so
     with pytest.raises(session.ContinuationError, match="at most 60 s"):
         props.continuation_settings(bpy.context.scene)
+
+
+@pytest.mark.parametrize("override", [False, True])
+def test_a_linked_armature_or_take_is_refused(walker, tmp_path, override):
+    library = tmp_path / "character.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(library), copy=True)
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    scene.render.fps = 25
+    with bpy.data.libraries.load(str(library), link=True) as (_, linked):
+        linked.objects = ["Walker"]
+    obj = linked.objects[0]
+    scene.collection.objects.link(obj)
+    if override:
+        obj = obj.override_create(remap_local_usages=True)
+    take = obj.animation_data.action
+    assert take.library is not None
+    scene.frame_set(CUT)
+    with pytest.raises(session.ContinuationError, match="linked from .*make it local"):
+        continued(obj)
+    assert not result_state.has(obj) and ghost_of(obj) is None
+    assert obj.animation_data.action == take
