@@ -40,7 +40,8 @@ import bpy
 import numpy as np
 
 from motion_core import retarget
-from motion_core.retarget import CanonicalMotion, RigBinding
+from motion_core.motion import CanonicalMotion
+from motion_core.retarget import RigBinding
 from motion_core.skeleton import Skeleton
 from motion_core.timing import ModelClock
 

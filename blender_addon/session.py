@@ -17,7 +17,7 @@ target changes nothing. The user's action is never modified.
 from __future__ import annotations
 
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import bpy
 import numpy as np
@@ -42,9 +42,12 @@ from motion_core.skeleton import get_skeleton
 from motion_core.timing import ModelClock
 from motion_core.tuning import TUNING
 
-from . import actions, ghost, mapping, preferences, rig
+from . import actions, ghost, mapping, preferences, result_state, rig
+from .result_state import ResultState, Variation
 
-RESULT = "motion_continuation"  # custom property on the armature object
+RESULT = result_state.KEY  # the custom property that holds the result state
+_MOTION_SAMPLES = 50  # instants after the cut at which the object must hold still
+_HELD_STILL = 1e-5  # scene units (and matrix entries): float noise, not motion
 SUFFIX = ".continued"
 
 
@@ -61,7 +64,7 @@ class Result:
     error_mm: np.ndarray | None = None  # canonical mm, per row of the model after the cut
     error_scene: np.ndarray | None = None  # the same in scene units
     warnings: list[str] = field(default_factory=list)
-    variations: list[dict] = field(default_factory=list)  # as the result state records them
+    variations: list[dict] = field(default_factory=list)  # action name, method, errors
 
     @property
     def mean_error_mm(self) -> float | None:
@@ -87,21 +90,32 @@ def _source_action(obj: bpy.types.Object) -> bpy.types.Action:
     animation = obj.animation_data
     if animation is None or animation.action is None:
         raise ContinuationError(f"{obj.name} has no animation: key a take on it first")
-    previous = obj.get(RESULT)
-    if previous and animation.action.name in _variation_names(previous):
-        original = bpy.data.actions.get(previous.get("original", ""))
-        if original is not None:
-            return original
+    state = result_state.read(obj)
+    if state is not None and state.number_of(animation.action):
+        return _take_of(obj, state)
     return animation.action
 
 
+def _take_of(obj: bpy.types.Object, state: ResultState) -> bpy.types.Action:
+    """The take behind ``obj``'s result; refuses where it was deleted (the result is then
+    the only copy of the user's keys left)."""
+    if state.take is None:
+        raise ContinuationError(
+            f"{obj.name}'s take {state.take_name} was deleted and its continuation is the only "
+            "copy of its keys left: undo the deletion (Ctrl+Z), or Apply to keep the "
+            "continuation as the armature's action"
+        )
+    return state.take
+
+
 def _take_range(obj: bpy.types.Object, action: bpy.types.Action) -> tuple[float, float]:
-    """First and last keyed frame of the take; refuses a take without keys."""
+    """First and last key of the take (not a manual frame range: past its keys there is
+    no truth); refuses a take without keys."""
     if not any(len(curve.keyframe_points) for curve in actions.fcurves_of(action, obj)):
         raise ContinuationError(
             f"{obj.name}'s action {action.name} has no keys: key a take on it first"
         )
-    return actions.frame_range(action)
+    return actions.key_range(action, obj)
 
 
 @dataclass
@@ -127,11 +141,15 @@ def prepare(
     """Check the input and read the history; raises :class:`ContinuationError`."""
     if obj is None or obj.type != "ARMATURE":
         raise ContinuationError("select an armature (the character's skeleton) to continue")
+    _refuse_ghost(obj)
     try:
         rig.check_armature(obj)
     except ValueError as error:
         raise ContinuationError(str(error)) from None
+    _refuse_tweak_mode(obj)
     source = _source_action(obj)
+    _refuse_linked(obj, source)
+    _refuse_what_a_plain_action_cannot_play(obj, source, scene)
     start_frame, end_frame = _take_range(obj, source)
     cut = settings.cut_frame
     if not start_frame <= cut <= end_frame:
@@ -205,16 +223,86 @@ def predict_steps(plan: Plan):
     ))
 
 
-def _variation_names(state) -> list[str]:
-    """The actions of a result state, the first variation first (a state saved before
-    there were variations names its one action)."""
-    return [variation["action"] for variation in state.get("variations", [])] or [state["action"]]
+def _refuse_ghost(obj: bpy.types.Object) -> None:
+    """A ghost plays the user's take: continuing or applying on it would write into it."""
+    owner = obj.get(ghost.GHOST_OF)
+    if owner is not None:
+        raise ContinuationError(
+            f"{obj.name} is the ghost of {getattr(owner, 'name', 'a deleted armature')} (it "
+            "shows the take): select the armature itself"
+        )
 
 
-def _own_previous_results(obj: bpy.types.Object) -> list[bpy.types.Action]:
-    state = obj.get(RESULT)
-    found = (bpy.data.actions.get(name) for name in (_variation_names(state) if state else []))
-    return [action for action in found if action is not None]
+def _refuse_tweak_mode(obj: bpy.types.Object) -> None:
+    animation = obj.animation_data
+    if animation is not None and animation.use_tweak_mode:
+        raise ContinuationError(
+            f"{obj.name}'s NLA is in tweak mode (a strip's action is being edited): leave it "
+            "(Tab in the NLA editor) first; nothing was changed"
+        )
+
+
+def _refuse_linked(obj: bpy.types.Object, source: bpy.types.Action) -> None:
+    """A linked armature cannot keep a result, and a linked take cannot take Apply's keys
+    (they would be lost on reload)."""
+    for block, what in ((obj, obj.name), (source, f"{obj.name}'s take {source.name}")):
+        if block.library is not None:
+            raise ContinuationError(
+                f"{what} is linked from {block.library.filepath} and cannot be changed here: "
+                "make it local (Object > Relations > Make Local, or the Action editor's "
+                "Make Local for the action) or continue it in its own file"
+            )
+
+
+def _refuse_what_a_plain_action_cannot_play(obj, source, scene) -> None:
+    """The history is the evaluated pose; the result plays as one plain action in the
+    take's place. Where that could not reproduce the pose before the cut (or would move
+    where it should hold), refuse, saying what to change."""
+    animation = obj.animation_data
+    if actions.unslotted(obj):
+        raise ContinuationError(
+            f"{obj.name} is given {source.name} but none of its slots, so it plays nothing of "
+            f"it: pick {obj.name}'s slot in the Action editor, or give it its own action"
+        )
+    tracks = [t for t in animation.nla_tracks if not t.mute and len(t.strips)]
+    if animation.use_nla and tracks:
+        raise ContinuationError(
+            f"{obj.name}'s NLA track {tracks[0].name} plays with its action and the "
+            "continuation plays as one action alone: mute the NLA tracks, or bake them into "
+            "one action (Object > Animation > Bake Action) first"
+        )
+    if animation.action_influence != 1.0 or animation.action_blend_type != "REPLACE":
+        raise ContinuationError(
+            f"{obj.name}'s action plays at influence {animation.action_influence:g}, blend "
+            f"{animation.action_blend_type.title()}, and the continuation would replace the "
+            "pose: set the influence to 1 and the blending to Replace (NLA editor), or bake"
+        )
+    if actions.layer_count(source) > 1:
+        raise ContinuationError(
+            f"{source.name} has {actions.layer_count(source)} layers: bake them into one first"
+        )
+    render = scene.render
+    if render.frame_map_old != render.frame_map_new:
+        raise ContinuationError(
+            f"the scene remaps time ({render.frame_map_old} -> {render.frame_map_new}, Output "
+            "> Time Stretching) and the continuation is keyed in the take's frames: set both "
+            "to the same value while continuing"
+        )
+    loose = [b.name for b in obj.data.bones if b.parent and not b.use_inherit_rotation]
+    if loose:
+        raise ContinuationError(
+            f"{obj.name}'s bones {', '.join(loose[:4])} do not inherit rotation and the "
+            "continuation is keyed as if they did: turn Inherit Rotation on for them (Bone > "
+            "Relations), or bake the take onto a rig that inherits"
+        )
+
+
+def _remove_results(obj: bpy.types.Object, found: list, keep=()) -> None:
+    """Delete ``obj``'s result actions ``found``, but none in ``keep`` and none another
+    object plays or keeps in its result (a Shift+D copy may share them)."""
+    for action in found:
+        if action not in keep and not result_state.referenced_elsewhere(action, obj):
+            bpy.data.actions.remove(action)
 
 
 def variation_name(source: bpy.types.Action, number: int) -> str:
@@ -232,6 +320,8 @@ def _key_variation(plan: Plan, continuation: Continuation, made: list) -> bpy.ty
     continued = source.copy()
     made.append(continued)
     actions.merge_after_cut(continued, keyed, cut, obj)
+    # The keys are for the object where it stands at the cut: it holds there.
+    actions.hold_after_cut(continued, cut, obj, actions.OBJECT_TRANSFORM)
     bpy.data.actions.remove(keyed)
     made.remove(keyed)
     return continued
@@ -243,12 +333,14 @@ def commit(plan: Plan, continuations: list[Continuation]) -> Result:
     back as it was and the error re-raised."""
     obj, scene, source, clock = plan.obj, plan.scene, plan.source, plan.clock
     cut = plan.settings.cut_frame
-    stale = _own_previous_results(obj)
+    previous_state = result_state.read(obj)
+    stale = previous_state.actions() if previous_state else []
     previous = obj.animation_data.action
     made = []
     try:
         keyed = [_key_variation(plan, continuation, made) for continuation in continuations]
         actions.assign(obj, keyed[0])
+        _refuse_outside_motion(plan)
         first = continuations[0]
         keys = clock.key_frames(cut, plan.horizon)
         out = Result(keyed[0], first.model, plan.binding.skeleton.name, cut,
@@ -270,24 +362,50 @@ def commit(plan: Plan, continuations: list[Continuation]) -> Result:
             bpy.data.actions.remove(action)
         raise
     # Past the last check: replace this armature's previous result for good.
-    for action in stale:
-        if action != source and action not in keyed:
-            bpy.data.actions.remove(action)
+    _remove_results(obj, stale, keep=(source, *keyed))
     # Another armature's result of a shared take may hold a name: Blender numbers this one.
     for number, action in enumerate(keyed, start=1):
         action.name = variation_name(source, number)
-        action.use_fake_user = False
-    source.use_fake_user = True  # kept in the file while the result is assigned
-    out.variations = [
-        _variation_state(action.name, continuation.method, error)
+        action.use_fake_user = False  # the copy of the take took the take's
+    variations = tuple(
+        _variation_state(action, continuation.method, error)
         for action, continuation, error in zip(keyed, continuations, errors, strict=True)
+    )
+    out.variations = [
+        {"action": v.action.name, "method": v.method, "error_seconds": list(v.error_seconds),
+         "error_mm": list(v.error_mm), "error_scene": list(v.error_scene)}
+        for v in variations
     ]
     out.error_seconds, out.error_mm, out.error_scene = errors[0] or (None, None, None)
-    obj[RESULT] = {
-        "original": source.name, "model": out.model, "skeleton": out.skeleton,
-        "cut_frame": int(cut), "variations": out.variations, **out.variations[0],
-    }
+    # The state's pointer to the take keeps it in the file while the result plays.
+    result_state.write(obj, ResultState(source, source.name, out.model, out.skeleton,
+                                        int(cut), variations))
     return out
+
+
+def _refuse_outside_motion(plan: Plan) -> None:
+    """The keys are for the object standing where it is at the cut; refuses where
+    something its action does not key (an animated parent, a constraint, a driver) moves
+    it after the cut, as the result plays."""
+    obj, cut = plan.obj, plan.settings.cut_frame
+    frames = np.unique(np.linspace(cut, cut + plan.clock.frames_per_row * plan.horizon,
+                                   _MOTION_SAMPLES).round())
+    current = plan.scene.frame_current, plan.scene.frame_subframe
+    try:
+        worlds = []
+        for frame in frames:
+            plan.scene.frame_set(int(frame))
+            worlds.append(np.array(obj.matrix_world))
+    finally:
+        plan.scene.frame_set(current[0], subframe=current[1])
+    moved = np.abs(np.array(worlds) - worlds[0]).max()
+    if moved > _HELD_STILL:
+        cause = f"its parent {obj.parent.name}" if obj.parent else "a constraint or driver"
+        raise ContinuationError(
+            f"{obj.name} moves after the cut by what its action does not key ({cause}) and "
+            "the continuation is keyed for it standing where it is at the cut: hold that "
+            "still after the cut, or bake the object's motion into its action first"
+        )
 
 
 def _pace_warning(plan: Plan, continuation: Continuation) -> list[str]:
@@ -303,11 +421,10 @@ def _pace_warning(plan: Plan, continuation: Continuation) -> list[str]:
             "model's lead: History plays the take's own motion on instead)"]
 
 
-def _variation_state(name: str, method: str, error) -> dict:
+def _variation_state(action: bpy.types.Action, method: str, error) -> Variation:
     """What the result state keeps of one variation (the panel reads the one playing)."""
-    seconds, mm, scene = ([], [], []) if error is None else (e.tolist() for e in error)
-    return {"action": name, "method": method, "error_seconds": seconds, "error_mm": mm,
-            "error_scene": scene}
+    errors = ((), (), ()) if error is None else (tuple(e.tolist()) for e in error)
+    return Variation(action, method, *errors)
 
 
 def _measure(plan: Plan, keyed: list[bpy.types.Action], rows: np.ndarray, warnings: list):
@@ -391,78 +508,77 @@ def playing(obj: bpy.types.Object, action: bpy.types.Action):
         actions.assign(obj, previous)
 
 
+def _state(obj: bpy.types.Object, doing: str) -> ResultState:
+    if doing:  # an operation, not the panel's report
+        _refuse_tweak_mode(obj)
+    state = result_state.read(obj)
+    if state is None:
+        raise ContinuationError(f"{obj.name} has no continuation{doing}: run Continue Motion")
+    return state
+
+
 def show_variation(obj: bpy.types.Object, number: int) -> bpy.types.Action:
-    """Play the result's variation ``number`` (1 is the default continuation); the
-    result state's action, method and errors become that variation's."""
-    state = obj.get(RESULT)
-    if not state:
-        raise ContinuationError(f"{obj.name} has no continuation: run Continue Motion")
-    variations = state.get("variations", [])
-    if not 1 <= number <= len(variations):
+    """Play the result's variation ``number`` (1 is the default continuation); the panel
+    reports that variation from now on."""
+    state = _state(obj, " to show")
+    if not 1 <= number <= len(state.variations):
         raise ContinuationError(
-            f"{obj.name}'s continuation has variations 1 to {len(variations)}, not {number}"
+            f"{obj.name}'s continuation has variations 1 to {len(state.variations)}, not {number}"
         )
-    chosen = variations[number - 1].to_dict()
-    action = bpy.data.actions.get(chosen["action"])
+    action = state.variations[number - 1].action
     if action is None:
-        raise ContinuationError(f"variation {number} ({chosen['action']}) is gone; run "
-                                "Continue Motion again")
+        raise ContinuationError(f"variation {number} was deleted; run Continue Motion again")
     actions.assign(obj, action)
-    state.update(chosen)
+    result_state.write(obj, replace(state, shown=number))
     return action
 
 
 def playing_variation(obj: bpy.types.Object) -> int:
     """The number of the result's variation playing now (0 for none)."""
-    state = obj.get(RESULT)
-    names = _variation_names(state) if state else []
+    state = result_state.read(obj)
     action = obj.animation_data.action if obj.animation_data else None
-    return names.index(action.name) + 1 if action is not None and action.name in names else 0
+    return state.number_of(action) if state is not None else 0
 
 
-def shown_result(obj: bpy.types.Object) -> dict:
-    """What the panel reports of the result: the variation playing now (its action,
-    method and errors), however it came to play (Show, or assigned by hand); the
-    result state's own where none of them plays."""
-    state = obj[RESULT]
-    number = playing_variation(obj)
-    variations = state.get("variations", [])
-    return variations[number - 1].to_dict() if number and variations else state.to_dict()
+def shown_result(obj: bpy.types.Object) -> Variation:
+    """What the panel reports of the result: the variation playing now, however it came
+    to play (Show, or assigned by hand); the one shown last where none of them plays."""
+    state = _state(obj, "")
+    return state.variations[(playing_variation(obj) or state.shown) - 1]
 
 
 def apply_continuation(obj: bpy.types.Object) -> bpy.types.Action:
-    """Write the playing variation's keys after the cut into the original action, assign
-    it, and remove every variation and the ghost."""
-    state = obj.get(RESULT)
-    if not state:
-        raise ContinuationError(f"{obj.name} has no continuation to apply: run Continue Motion")
-    original = bpy.data.actions.get(state["original"])
-    number = playing_variation(obj)
-    kept = _variation_names(state)[number - 1] if number else state["action"]
-    continued = bpy.data.actions.get(kept)
-    if original is None or continued is None:
-        raise ContinuationError("the continuation's actions are gone; run Continue Motion again")
-    actions.merge_after_cut(original, continued, state["cut_frame"], obj)
-    _finish(obj, original)
-    return original
+    """Write the playing variation's channels into the take (the continuation after the
+    cut, and the keys before it as the variation holds them, split at the cut and with
+    any edit made there), assign it, and remove every variation and the ghost. Where the
+    take was deleted, the variation (the user's keys up to the cut, the prediction after)
+    stays as the armature's action."""
+    state = _state(obj, " to apply")
+    kept = state.variations[(playing_variation(obj) or state.shown) - 1].action
+    if kept is None:
+        raise ContinuationError("the continuation's action was deleted; run Continue Motion again")
+    if state.take is None:
+        actions.assign(obj, kept)
+        _finish(obj, state, kept)
+        return kept
+    # The variation's keys, those at or before the cut too: edits made there are kept.
+    actions.copy_channels(state.take, kept, state.cut_frame, obj)
+    _finish(obj, state, state.take)
+    return state.take
 
 
-def discard_continuation(obj: bpy.types.Object) -> bpy.types.Action | None:
-    """Give the armature its original action back and remove the result and ghost."""
-    state = obj.get(RESULT)
-    if not state:
-        raise ContinuationError(f"{obj.name} has no continuation to discard")
-    original = bpy.data.actions.get(state["original"])
-    _finish(obj, original)
-    return original
+def discard_continuation(obj: bpy.types.Object) -> bpy.types.Action:
+    """Give the armature its take back and remove the result and ghost; refuses where the
+    take was deleted (the result is the only copy of its keys left)."""
+    state = _state(obj, " to discard")
+    take = _take_of(obj, state)
+    _finish(obj, state, take)
+    return take
 
 
-def _finish(obj, original) -> None:
-    """Give the armature ``original`` and remove every variation, the ghost and the state."""
-    if original is not None:
-        actions.assign(obj, original)
-    for action in _own_previous_results(obj):
-        if action != original:
-            bpy.data.actions.remove(action)
+def _finish(obj, state: ResultState, kept: bpy.types.Action) -> None:
+    """Give the armature ``kept`` and remove every other variation, the ghost and the state."""
+    actions.assign(obj, kept)
+    _remove_results(obj, state.actions(), keep=(kept,))
     ghost.remove_ghost(obj)
-    del obj[RESULT]
+    result_state.clear(obj)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
-from blender_addon import mapping, session
+from blender_addon import mapping, result_state, session
 from blender_addon.rig import scene_fps
 from motion_core import world_measures
 
@@ -66,19 +66,19 @@ def world_measures_for_result(
     ``horizon_seconds`` (as far as the take goes on), with the rig's ``height``
     (default :func:`rest_height`); None where a measure has nothing to measure (JSON's
     null, as in the batch's errors.json). The frame shown is restored."""
-    state = obj.get(session.RESULT)
-    if not state:
+    state = result_state.read(obj)
+    if state is None:
         raise ValueError(f"{obj.name} has no continuation to measure: run Continue Motion")
-    original = bpy.data.actions.get(state["original"])
+    original = state.take
     if original is None:
-        raise ValueError(f"{obj.name}'s original action {state['original']!r} is gone")
-    cut, fps = int(state["cut_frame"]), scene_fps(scene)
+        raise ValueError(f"{obj.name}'s original action {state.take_name!r} is gone")
+    cut, fps = state.cut_frame, scene_fps(scene)
     start, end = (float(f) for f in original.frame_range)
     after = cut + np.arange(int(min(np.floor(horizon_seconds * fps + 1e-6), end - cut)) + 1)
     past = int(min(round(HISTORY_SECONDS * fps), cut - start))
     if len(after) < 2:
         raise ValueError(f"{original.name} does not go on after frame {cut}: no truth")
-    hips, feet = hips_and_feet(obj, state["skeleton"])
+    hips, feet = hips_and_feet(obj, state.skeleton)
     shown = scene.frame_current
     try:
         with session.playing(obj, original):

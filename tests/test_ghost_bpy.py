@@ -14,7 +14,7 @@ bpy = pytest.importorskip("bpy")
 
 from action_keys import snapshot  # noqa: E402
 
-from blender_addon import actions, session  # noqa: E402
+from blender_addon import actions, result_state, session  # noqa: E402
 from blender_addon.ghost import COLLECTION, GHOST_OF, ensure_ghost, ghost_of  # noqa: E402
 from motion_core.continuation import ContinuationSettings  # noqa: E402
 from motion_core.root_motion import rows_to_absolute  # noqa: E402
@@ -167,9 +167,15 @@ def test_the_ghost_copies_constraints_drivers_properties_and_inherit_flags(scene
         key(curves, 'pose.bones["hand_target"].location', axis, frames, travels)
     names = [b.name for b in obj.pose.bones]
     truth = world_matrices(obj, names, AFTER)
+    # Continue Motion refuses bones that do not inherit: continued with them inheriting,
+    # the ghost is then made again from the rig as the take plays on it.
+    loose = obj.data.bones["RightForeArm"], obj.data.bones["RightLeg"]
+    loose[0].use_inherit_rotation, loose[1].inherit_scale = True, "FULL"
     continue_take(obj, scene)
-    result = continue_take(obj, scene, "constant-velocity")  # the ghost made again
-    switch = actions.fcurves_of(result.action, obj).find('["ik_fk"]')
+    continue_take(obj, scene, "constant-velocity")
+    loose[0].use_inherit_rotation, loose[1].inherit_scale = False, "NONE"
+    ensure_ghost(obj, result_state.read(obj).take, scene)
+    switch = actions.fcurves_of(obj.animation_data.action, obj).find('["ik_fk"]')
     for point in switch.keyframe_points:
         point.co.y = 0.0  # the armature now plays FK; the truth still reaches by IK
     switch.update()
@@ -219,7 +225,13 @@ def test_the_ghost_plays_the_objects_own_motion_from_the_original(scene):
     key(curves, "rotation_euler", 2, frames, (0.0, 0.2, 0.6, 0.5))
     names = [b.name for b in obj.pose.bones]
     truth = world_matrices(obj, names, AFTER)
+    # Continue Motion refuses a parent that moves after the cut: continued with it still,
+    # the ghost is then made again with the parent playing its motion.
+    moving = mover.animation_data.action, getattr(mover.animation_data, "action_slot", None)
+    mover.animation_data.action = None
     result = continue_take(obj, scene)
+    actions.assign(mover, *moving)
+    ensure_ghost(obj, result_state.read(obj).take, scene)
     continued = actions.fcurves_of(result.action, obj)
     for curve in [c for c in continued if c.data_path in {"location", "rotation_euler"}]:
         continued.remove(curve)
@@ -277,6 +289,8 @@ def bezier_take(obj, step: int = 6) -> None:
 
 
 def test_apply_keeps_bezier_keys_and_handles_before_the_cut_bit_identical(scene):
+    """All but the last key before the cut exactly; that one's right handle (and handle
+    types) only where its segment is split at the cut (a flat one needs no split)."""
     obj = walker("YXZ")
     bezier_take(obj)
     original = obj.animation_data.action
@@ -286,12 +300,15 @@ def test_apply_keeps_bezier_keys_and_handles_before_the_cut_bit_identical(scene)
     session.apply_continuation(obj)
     assert obj.animation_data.action == original
     results.append(snapshot(original, obj))
+    split = {"handle_right", "handle_left_type", "handle_right_type"}
     for after in results:  # the continued take, then the applied one
         for channel, keys in before.items():
-            kept = keys["co"][:, 0] <= CUT
+            kept = int(np.count_nonzero(keys["co"][:, 0] <= CUT))
+            flat = np.ptp(keys["co"][:, 1]) == 0
             for attribute, values in keys.items():
+                same = kept if flat or attribute not in split else kept - 1
                 np.testing.assert_array_equal(
-                    after[channel][attribute][: kept.sum()], values[kept], f"{channel} {attribute}"
+                    after[channel][attribute][:same], values[:same], f"{channel} {attribute}"
                 )
 
 
