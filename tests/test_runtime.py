@@ -93,6 +93,7 @@ def test_long_horizons_chain_windows(tmp_path, data_root):
     chunks = list(predictor.passes(observed[0], 60))
     assert [len(c) for c in chunks] == [25, 50, 60]
     np.testing.assert_allclose(chunks[-1], long[0], atol=1e-6)
+    np.testing.assert_array_equal(chunks[0], chunks[-1][:25])  # what was yielded stays
 
 
 def test_runtime_needs_only_numpy(tmp_path, data_root):

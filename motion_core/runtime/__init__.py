@@ -102,16 +102,21 @@ class Predictor:
 def _chain(one_pass, observed: np.ndarray, horizon: int, native: int | None):
     """Run ``one_pass`` (B, T, D), n -> (B, n, D) until ``horizon`` frames are predicted,
     each pass on the observed frames plus those predicted so far (one pass of the whole
-    horizon when ``native`` is None). Yields (B, h, D)."""
+    horizon when ``native`` is None). Yields (B, h, D): views of one buffer whose rows
+    are written once, so what was yielded stays as it was."""
     if native is None:
         yield one_pass(observed, horizon)
         return
-    frames = observed
-    end = observed.shape[1] + horizon
-    while frames.shape[1] < end:
-        count = min(native, end - frames.shape[1])
-        frames = np.concatenate([frames, one_pass(frames, count)[:, :count]], 1)
-        yield frames[:, observed.shape[1] :]
+    start = observed.shape[1]
+    frames = np.empty((observed.shape[0], start + horizon) + observed.shape[2:],
+                      np.result_type(observed, np.float64))
+    frames[:, :start] = observed
+    done = start
+    while done < start + horizon:
+        count = min(native, start + horizon - done)
+        frames[:, done : done + count] = one_pass(frames[:, :done], count)[:, :count]
+        done += count
+        yield frames[:, start:done]
 
 
 def _baseline(name: str) -> Predictor:
