@@ -340,7 +340,7 @@ def _write_walk_bvh(path: Path, seconds: float) -> Path:
     return path
 
 
-def batch_section(model: str) -> None:
+def batch_section(model: str, horizons: tuple[float, ...]) -> None:
     header("batch, one BVH, no render")
     with tempfile.TemporaryDirectory(prefix="speed_batch_") as folder:
         folder = Path(folder)
@@ -355,7 +355,7 @@ def batch_section(model: str) -> None:
         row("1 s peak memory / bpy + BVH import's", f"{peak:.0f} MB", f"{base_mb:.0f} MB",
             peak / base_mb, f"< {TARGETS['peak_mb']:.0f} MB")
         long = _write_walk_bvh(folder / "long_walk.bvh", 70.0)
-        for seconds in BATCH_HORIZONS_S:
+        for seconds in horizons:
             cpu_h, peak_h, code = measured_run(batch + [
                 str(long), "--out", str(folder / f"h{seconds:g}"), "--horizon", f"{seconds:g}",
                 "--cut", str(6 * 25)])
@@ -383,6 +383,8 @@ def main() -> None:
     parser.add_argument("--sections", default="runtime,core,operator,batch")
     parser.add_argument("--model", default="dgcn")
     parser.add_argument("--demo", action="store_true")
+    parser.add_argument("--batch-horizons", default=",".join(f"{s:g}" for s in BATCH_HORIZONS_S),
+                        help="the batch's long horizons, seconds (default %(default)s)")
     args = parser.parse_args()
     sections = set(args.sections.split(","))
     print(f"numpy {np.__version__}, OMP_NUM_THREADS={os.environ['OMP_NUM_THREADS']}, "
@@ -394,7 +396,7 @@ def main() -> None:
     if "operator" in sections:
         operator_section(args.repeats, args.model)
     if "batch" in sections:
-        batch_section(args.model)
+        batch_section(args.model, tuple(map(float, args.batch_horizons.split(","))))
     if args.demo:
         demo_section()
 
