@@ -3,7 +3,7 @@
     python -m motion_cli.batch INPUT... --out DIR [--cut FRAME | --cut-fraction F]
         [--horizon SECONDS] [--model NAME] [--baseline NAME]... [--variations N]
         [--mapping auto|PRESET]
-        [--engine workbench|eevee] [--size WxH] [--no-render]
+        [--engine workbench|eevee] [--size WxH] [--video-fps FPS] [--no-render]
     blender -b -P motion_cli/batch.py -- INPUT... --out DIR ...
 
 Inputs: ``.blend`` files (the first armature with an action is continued),
