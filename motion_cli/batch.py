@@ -131,6 +131,8 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     args = parser.parse_args(argv)
     if not 1 <= args.variations <= MAX_VARIATIONS:
         parser.error(f"--variations must be 1 to {MAX_VARIATIONS}, not {args.variations}")
+    if not args.video_fps > 0:
+        parser.error(f"--video-fps must be a positive frame rate, not {args.video_fps}")
     if not 0.0 <= args.cut_fraction <= 1.0:
         parser.error(f"--cut-fraction must be 0 to 1 (a share of the take): {args.cut_fraction}")
     wanted = dict.fromkeys([ZERO_VELOCITY, *args.baseline])

@@ -305,3 +305,11 @@ def test_nan_keys_after_the_cut_give_null_errors_and_gaps(tmp_path):
     assert "nan" not in (out / "spoilt" / "errors.svg").read_text().lower()
     row = json.loads((out / "summary.json").read_text())["inputs"][0]
     assert row["mean_error_mm"] is not None and any("NaN" in w for w in row["warnings"])
+
+
+@pytest.mark.parametrize("fps", ["0", "-12.5", "nan"])
+def test_a_video_rate_that_is_no_rate_is_refused_by_name(tmp_path, capsys, fps):
+    with pytest.raises(SystemExit) as stopped:
+        batch.main([str(tmp_path / "walk.bvh"), "--out", str(tmp_path / "out"),
+                    "--video-fps", fps])
+    assert stopped.value.code == 2 and "--video-fps must be a positive" in capsys.readouterr().err
