@@ -216,17 +216,17 @@ def from_weights(weights: Weights) -> Predictor:
 
 # Loaded predictors by resolved path, with the file's identity when it was read, so
 # the add-on's every call does not read and check the same weights again.
-_LOADED: dict[Path, tuple[tuple[int, int, int], Predictor]] = {}
+_LOADED: dict[Path, tuple[tuple[int, ...], Predictor]] = {}
 
 
 def _load_file(path: Path) -> Predictor:
     """The predictor of a weights file, read again only when the file changed (its
-    size, modification time or inode)."""
+    size, modification or status-change time, or inode)."""
     try:
         resolved, stat = path.resolve(), path.stat()
     except OSError:
         return from_weights(load_weights(path))  # let the loader name the problem
-    identity = (stat.st_size, stat.st_mtime_ns, stat.st_ino)
+    identity = (stat.st_size, stat.st_mtime_ns, stat.st_ctime_ns, stat.st_ino)
     cached = _LOADED.get(resolved)
     if cached is None or cached[0] != identity:
         _LOADED[resolved] = cached = (identity, from_weights(load_weights(path)))
