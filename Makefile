@@ -24,4 +24,5 @@ demo: $(VENV)/.installed
 test: $(VENV)/.installed $(VENV42)/.installed
 	$(VENV)/bin/ruff check .
 	OMP_NUM_THREADS=1 $(PY) -m pytest -q
+	node --test tests/flamenco/  # the Flamenco job type (motion_cli/farm/motion-continuation.js)
 	$(VENV42)/bin/python -m pytest -q -m bpy

@@ -4,6 +4,7 @@
         [--horizon SECONDS] [--model NAME] [--baseline NAME]... [--variations N]
         [--mapping auto|PRESET]
         [--engine workbench|eevee] [--size WxH] [--no-render]
+        [--only I-J | --merge | --workers N | --scheduler ADDRESS]
     blender -b -P motion_cli/batch.py -- INPUT... --out DIR ...
 
 Inputs: ``.blend`` files (the first armature with an action is continued),
@@ -23,8 +24,20 @@ action and the ghost), ``comparison.mp4`` and ``strip.png``
 model's and each baseline's error in canonical mm and scene units; ``null``
 where there is no finite truth), ``errors.svg`` and ``errors.png``. Then
 ``DIR/summary.json``, ``DIR/summary.md`` and ``DIR/report.html`` over all
-inputs. A failing input is reported in one line and the others go on; the exit
-status is 1 if any failed, 2 if ``--out`` cannot be written (checked first).
+inputs, built from each input's ``record.json`` (:mod:`motion_cli.records`:
+every file is written under a temporary name and renamed; a folder holds
+``INCOMPLETE`` until its input finished well). A failing input is reported in
+one line and the others go on. The exit status is 1 if any failed; 2 if
+``--out`` cannot be written (checked first), holds an input, is another run's
+(a lock) or fills up (the summary then lists what finished); 130 on Ctrl-C,
+after writing the summary of what finished.
+
+Other schedulers run the same unit of work, one input into its folder
+(:func:`run_input`): ``--only I-J`` runs some inputs and writes their records
+(a farm task, ``motion_cli/farm/motion-continuation.js`` for Flamenco),
+``--merge`` builds the summary from the records, ``--workers N`` and
+``--scheduler ADDRESS`` run the inputs on a Dask cluster
+(:mod:`motion_cli.farm.dask_batch`).
 
 Scripts embedded in .blend files never run: files open with auto-run off.
 """
@@ -32,7 +45,8 @@ Scripts embedded in .blend files never run: files open with auto-run off.
 from __future__ import annotations
 
 import argparse
-import json
+import math
+import os
 import re
 import sys
 import tempfile
@@ -50,7 +64,8 @@ import numpy as np  # noqa: E402
 
 from blender_addon import ghost, mapping, session  # noqa: E402
 from blender_addon.rig import scene_fps  # noqa: E402
-from motion_cli import plot, raster, render, report  # noqa: E402
+from motion_cli import plot, raster, records, render  # noqa: E402
+from motion_cli.records import OutputError  # noqa: E402
 from motion_core.continuation import (  # noqa: E402
     CYCLE_HISTORY_SECONDS,
     MAX_VARIATIONS,
@@ -75,6 +90,15 @@ def _size(text: str) -> tuple[int, int]:
     if not match or any(int(v) < 32 or int(v) % 2 for v in match.groups()):
         raise argparse.ArgumentTypeError(f"{text!r}: give WIDTHxHEIGHT, even numbers of 32 or more")
     return int(match[1]), int(match[2])
+
+
+def _numbers(text: str) -> slice:
+    """``3`` or ``3-5`` (1-based, inclusive) -> the slice of the input list."""
+    match = re.fullmatch(r"(\d+)(?:-(\d+))?", text)
+    first, last = (int(match[1]), int(match[2] or match[1])) if match else (0, 0)
+    if not 1 <= first <= last:
+        raise argparse.ArgumentTypeError(f"{text!r}: give I or I-J, 1 <= I <= J")
+    return slice(first - 1, last)
 
 
 def _arguments(argv: list[str] | None) -> argparse.Namespace:
@@ -123,7 +147,34 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
         "the strip's panels are half of it",
     )
     parser.add_argument("--no-render", action="store_true", help="skip the video and the strip")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument(
+        "--only", type=_numbers, metavar="I[-J]",
+        help="run only inputs I to J (1-based, in the order given) and write their records, "
+        "no summary: one task of a farm job (the inputs' folder names depend on all inputs, "
+        "so give them all)",
+    )
+    where.add_argument(
+        "--merge", action="store_true",
+        help="run nothing: build summary.json, summary.md and report.html from the records "
+        "the inputs left in their folders",
+    )
+    where.add_argument(
+        "--workers", type=int, metavar="N", help="run the inputs on a local Dask cluster of N "
+        "worker processes, each its own Blender",
+    )
+    where.add_argument(
+        "--scheduler", metavar="ADDRESS", help="run the inputs on the Dask cluster whose "
+        "scheduler is at ADDRESS (tcp://host:8786); workers must see --out at the same path",
+    )
     args = parser.parse_args(argv)
+    if not (math.isfinite(args.horizon) and args.horizon > 0):
+        parser.error(f"--horizon must be a number of seconds above 0, not {args.horizon}")
+    if args.workers is not None and args.workers < 1:
+        parser.error(f"--workers must be 1 or more, not {args.workers}")
+    if args.only is not None and args.only.stop > len(args.inputs):
+        parser.error(f"--only {args.only.start + 1}-{args.only.stop}: there are "
+                     f"{len(args.inputs)} inputs")
     if not 1 <= args.variations <= MAX_VARIATIONS:
         parser.error(f"--variations must be 1 to {MAX_VARIATIONS}, not {args.variations}")
     if not 0.0 <= args.cut_fraction <= 1.0:
@@ -147,6 +198,31 @@ def check_output_folder(out: Path) -> None:
             f"cannot write in --out {out}: {error.strerror or error}; give a folder you can "
             "write to"
         ) from None
+
+
+def check_inputs_kept(paths: list[Path], names: list[str], out: Path) -> None:
+    """Refuse a run whose output folders hold one of its inputs (``X/result/result.blend
+    --out X``): the batch writes over what is in them."""
+    folders = {(out / name).resolve(): name for name in names}
+    for path in paths:
+        inside = next((f for f in folders if path.resolve().is_relative_to(f)), None)
+        if inside is not None:
+            raise InputError(
+                f"the input {path} lies in {inside}, the folder this run writes the results of "
+                f"{folders[inside]!r} into, and would be overwritten; give another --out"
+            )
+
+
+def _missing_place(path: Path) -> str:
+    """Where a path that is not a file fails, as given (not normalised: ``gone/../a``
+    must name ``gone``, not an ``a`` that exists)."""
+    absolute = Path(os.getcwd(), path)
+    for parent in reversed(absolute.parents):
+        if not parent.is_dir():
+            return f"no such folder {parent} (on the way to {absolute})"
+    if absolute.is_dir():
+        return f"{absolute} is a folder: give a file"
+    return f"no such file (looked for {absolute})"
 
 
 def input_stem(path: Path) -> str:
@@ -370,7 +446,7 @@ def load_take(path: Path, choice: CutChoice | None) -> tuple[bpy.types.Object, i
     if not name.endswith(INPUT_SUFFIXES):
         raise InputError("not a .blend, .bvh or data-set .txt[.gz] file")
     if not path.is_file():
-        raise InputError(f"no such file (looked for {path.resolve()})")
+        raise InputError(_missing_place(path))
     if path.stat().st_size == 0:
         raise InputError("the file is empty")
     cut = None
@@ -571,7 +647,36 @@ def render_comparison(obj, scene, args, errors: dict, title: str, out: Path) -> 
     )
 
 
+def _save_png(image: np.ndarray, path: Path) -> None:
+    records.write_atomic(path, lambda partial: raster.save_png(image, partial))
+
+
+def save_result_blend(obj, path: Path) -> None:
+    """Save a copy of the open file to ``path`` under a temporary name, check that
+    Blender reads it back with the continued action and the armature in it, then
+    rename it; raises :class:`OutputError` where it cannot be written or read."""
+
+    def save(partial: Path) -> None:
+        try:
+            bpy.ops.wm.save_as_mainfile(filepath=str(partial), copy=True)
+        except RuntimeError as error:
+            raise OSError(f"Blender could not save it: {_operator_reason(error)}") from None
+        try:
+            with bpy.data.libraries.load(str(partial)) as (saved, _):
+                found = obj.animation_data.action.name in saved.actions and obj.name in (
+                    saved.objects
+                )
+        except OSError as error:
+            raise OSError(f"the saved file does not read back: {_one_line(error)}") from None
+        if not found:
+            raise OSError("the saved file does not hold the continued action")
+
+    records.write_atomic(path, save)
+
+
 def run_one(path: Path, name: str, args: argparse.Namespace) -> dict:
+    """Continue one input into ``OUT/name/``; -> its summary row. Every file is written
+    whole or not at all (:mod:`motion_cli.records`)."""
     started = time.perf_counter()
     before = max(CYCLE_HISTORY_SECONDS, LEAD_IN_SECONDS)
     choice = CutChoice(args.cut, args.cut_fraction, before, args.horizon)
@@ -579,16 +684,14 @@ def run_one(path: Path, name: str, args: argparse.Namespace) -> dict:
     scene = bpy.context.scene
     measured = continue_take(obj, scene, args, cut)
     out = args.out / name
-    out.mkdir(parents=True, exist_ok=True)
     fps = scene_fps(scene)
     errors = errors_record(path, measured, cut, fps)
-    (out / "errors.json").write_text(json.dumps(errors, indent=2, allow_nan=False) + "\n")
+    records.write_json(out / "errors.json", errors)
     if errors["horizon_ms"]:
         series = _series(errors)
-        (out / "errors.svg").write_text(plot.error_svg(errors["horizon_ms"], series))
-        raster.save_png(plot.error_png(errors["horizon_ms"], series), out / "errors.png")
-    (out / "result.blend").unlink(missing_ok=True)  # a rerun leaves no .blend1 backup
-    bpy.ops.wm.save_as_mainfile(filepath=str(out / "result.blend"), copy=True)
+        records.write_text(out / "errors.svg", plot.error_svg(errors["horizon_ms"], series))
+        _save_png(plot.error_png(errors["horizon_ms"], series), out / "errors.png")
+    save_result_blend(obj, out / "result.blend")
     if not args.no_render:
         title = f"{path.name}: {measured.model} after frame {cut}"
         render_comparison(obj, scene, args, errors, title, out)
@@ -608,24 +711,6 @@ def run_one(path: Path, name: str, args: argparse.Namespace) -> dict:
     }
 
 
-def summary_markdown(rows: list[dict]) -> str:
-    baselines = list(dict.fromkeys(b for r in rows for b in r.get("baseline_mean_error_mm", {})))
-    head = ["input", "status", "model", "cut", "mean error (mm)"]
-    head += [f"{b} (mm)" for b in baselines] + ["seconds", "folder"]
-    lines = ["# Batch continuation summary", "", "| " + " | ".join(head) + " |"]
-    lines.append("|" + "---|" * len(head))
-    for row in rows:
-        name = Path(row["input"]).name
-        if row["status"] == "ok":
-            means = [row["baseline_mean_error_mm"].get(b) for b in baselines]
-            cells = [name, "ok", row["model"], row["cut_frame"], row["mean_error_mm"], *means]
-            cells += [row["seconds"], row["folder"]]
-            lines.append("| " + " | ".join("-" if c is None else str(c) for c in cells) + " |")
-        else:
-            lines.append(f"| {name} | failed: {row['error']} |" + " |" * (len(head) - 2))
-    return "\n".join(lines) + "\n"
-
-
 def _one_line(error: Exception) -> str:
     if isinstance(error, RuntimeError):
         return _operator_reason(error)
@@ -633,38 +718,128 @@ def _one_line(error: Exception) -> str:
     return text.splitlines()[0] if text else type(error).__name__
 
 
+def run_input(path: Path, name: str, args: argparse.Namespace) -> dict:
+    """The batch's unit of work, for any scheduler: one input into ``OUT/name/``, with
+    the folder marked incomplete until it is done and its record written last;
+    -> the record. A failing input gives a failed record (one line, and a traceback on
+    stderr where the failure is not a known kind); an output that cannot be written
+    raises :class:`OutputError`, after recording it."""
+    folder = args.out / name
+    records.begin_input(folder)
+    try:
+        row = run_one(path, name, args)
+    except Exception as error:
+        row = records.missing_row(path, name, _one_line(error))
+        if isinstance(error, OutputError):
+            records.finish_input(folder, row)
+            raise
+        if not isinstance(error, InputError | ContinuationError | mapping.MappingError):
+            traceback.print_exc()
+    records.finish_input(folder, row)
+    return row
+
+
+def report_progress(done: int, total: int, row: dict) -> None:
+    """One line as each input finishes: its mean error, or why it failed."""
+    name = Path(row["input"]).name
+    if row["status"] == "ok":
+        print(f"[{done}/{total}] {name}: mean error {row['mean_error_mm']} mm", flush=True)
+    else:
+        print(f"[{done}/{total}] {name}: FAILED: {row['error']}", file=sys.stderr, flush=True)
+
+
+def run_serially(paths: list[Path], names: list[str], args: argparse.Namespace) -> list[dict]:
+    """Run the inputs one after another in this Blender; -> their records. On Ctrl-C or
+    an output that cannot be written, the inputs not run get rows saying so."""
+    rows = []
+    for i, (path, name) in enumerate(zip(paths, names, strict=True), start=1):
+        print(f"[{i}/{len(paths)}] {path} -> {name}/ ...", flush=True)
+        try:
+            rows.append(run_input(path, name, args))
+        except (KeyboardInterrupt, OutputError) as error:
+            interrupted = isinstance(error, KeyboardInterrupt)
+            stopped = "interrupted" if interrupted else "stopped"
+            reason = "interrupted (Ctrl-C): run it again" if interrupted else str(error)
+            rows.append(records.missing_row(path, name, reason))
+            rows += [
+                records.missing_row(p, n, f"not run: the batch was {stopped} before it")
+                for p, n in zip(paths[i:], names[i:], strict=True)
+            ]
+            report_progress(i, len(paths), rows[i - 1])
+            raise StoppedBatch(rows, error) from None
+        report_progress(i, len(paths), rows[-1])
+    return rows
+
+
+class StoppedBatch(Exception):
+    """The batch stopped early (Ctrl-C, an output it cannot write): what it has so far."""
+
+    def __init__(self, rows: list[dict], cause: BaseException):
+        super().__init__(str(cause))
+        self.rows, self.cause = rows, cause
+
+
+def _scheduled(paths, names, args) -> list[dict]:
+    """Where the inputs run: here one after another, or as tasks of a Dask cluster."""
+    if args.workers is None and args.scheduler is None:
+        return run_serially(paths, names, args)
+    from motion_cli.farm import dask_batch
+
+    return dask_batch.run_on_cluster(paths, names, args, report_progress)
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Exit status: 0 all done, 1 some input failed, 2 a usage error or an output that
+    cannot be written, 130 on Ctrl-C (the summary then lists what finished)."""
     args = _arguments(argv)
+    names = output_names(args.inputs)
     try:
         check_output_folder(args.out)
+        check_inputs_kept(args.inputs, names, args.out)
     except InputError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    rows = []
-    names = output_names(args.inputs)
-    for i, (path, name) in enumerate(zip(args.inputs, names, strict=True), start=1):
-        print(f"[{i}/{len(args.inputs)}] {path} -> {name}/ ...", flush=True)
-        try:
-            rows.append(run_one(path, name, args))
-            print(
-                f"[{i}/{len(args.inputs)}] {path.name}: mean error {rows[-1]['mean_error_mm']} mm",
-                flush=True,
-            )
-        except Exception as error:  # one bad input must not stop the batch
-            reason = _one_line(error)
-            rows.append({"input": str(path), "status": "failed", "folder": name, "error": reason})
-            print(f"[{i}/{len(args.inputs)}] {path.name}: FAILED: {reason}", file=sys.stderr,
-                  flush=True)
-            if not isinstance(error, InputError | ContinuationError | mapping.MappingError):
-                traceback.print_exc()
-    (args.out / "summary.json").write_text(
-        json.dumps({"inputs": rows}, indent=2, allow_nan=False) + "\n"
-    )
-    (args.out / "summary.md").write_text(summary_markdown(rows))
-    (args.out / "report.html").write_text(report.report_html(rows, args.out))
+    if args.only is not None:  # one farm task: records only, the merge task sums up
+        rows = []
+        for path, name in zip(args.inputs[args.only], names[args.only], strict=True):
+            try:
+                rows.append(run_input(path, name, args))
+            except OutputError as error:
+                print(f"error: {error}", file=sys.stderr)
+                return 2
+            report_progress(len(rows), len(names[args.only]), rows[-1])
+        return 1 if any(row["status"] != "ok" for row in rows) else 0
+    try:
+        with records.locked(args.out):
+            if args.merge:
+                rows = records.merge(args.out, args.inputs, names)
+            else:
+                try:
+                    rows = _scheduled(args.inputs, names, args)
+                except StoppedBatch as stopped:
+                    return _stopped(args.out, stopped)
+                records.write_summary(args.out, rows)
+    except records.BusyError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    except OutputError as error:
+        print(f"error: {error}; the summary is not written", file=sys.stderr)
+        return 2
     failed = sum(row["status"] != "ok" for row in rows)
     print(f"{len(rows) - failed} done, {failed} failed; report in {args.out / 'report.html'}")
     return 1 if failed else 0
+
+
+def _stopped(out: Path, stopped: StoppedBatch) -> int:
+    """Write the summary and report of what finished; -> 130 (Ctrl-C) or 2."""
+    interrupted = isinstance(stopped.cause, KeyboardInterrupt)
+    print(f"error: {'interrupted (Ctrl-C)' if interrupted else stopped.cause}", file=sys.stderr)
+    try:
+        records.write_summary(out, stopped.rows)
+        print(f"the summary of what finished is in {out / 'report.html'}", file=sys.stderr)
+    except OutputError as error:
+        print(f"error: {error}; the summary is not written", file=sys.stderr)
+    return 130 if interrupted else 2
 
 
 if __name__ == "__main__":

@@ -1,0 +1,126 @@
+"""The batch's inputs as tasks of a Dask cluster: ``--workers N`` starts a local
+cluster of N worker processes, ``--scheduler ADDRESS`` uses a running one.
+
+Each task is :func:`motion_cli.batch.run_input` (one input into its folder, its
+record written last) in a worker process of one thread, so each worker is its
+own Blender (the ``bpy`` module) and runs one input at a time. A worker that
+dies (Blender crashed, the machine went away) has its input run again on
+another; the merge then reads one record per input, so an input run twice
+leaves one folder and one row. Progress prints as inputs finish, in the order
+they finish.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import sys
+import threading
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+from motion_cli import records
+from motion_cli.farm.blender_worker import BlenderDied, BlenderProcess
+
+# A task is run again on another worker when its worker dies, this many times at
+# most (then the input fails, saying so): a take that crashes Blender every time
+# must not take the cluster down with it.
+WORKER_DEATHS_PER_INPUT = 3
+RETRIES = 2  # the same for a Blender that crashes on an input while its worker lives
+
+
+_blender = threading.local()  # this worker thread's Blender process
+
+
+def run_input_task(path: Path, name: str, args: argparse.Namespace) -> dict:
+    """On a worker: run one input in this worker thread's Blender process (started on
+    its first input); -> its record. If Blender dies on it, the task fails and is
+    retried (:data:`RETRIES`) with a fresh Blender."""
+    if getattr(_blender, "process", None) is None:
+        _blender.process = BlenderProcess()
+    try:
+        return _blender.process.run(path, name, args)
+    except BlenderDied:
+        _blender.process = None
+        raise
+
+
+@contextlib.contextmanager
+def _without_blender_paths() -> Iterator[None]:
+    """Keep Blender's script folders out of ``sys.path`` while local workers start:
+    they inherit it, and with ``bpy``'s own ``scripts/modules`` first there, their
+    ``import bpy`` finds that folder's package instead of the module."""
+    import bpy
+
+    blender = [Path(bpy.utils.resource_path(kind)) for kind in ("LOCAL", "USER", "SYSTEM")]
+    blender = [folder for folder in blender if folder.parts[1:]]  # "" would be every path
+    kept = list(sys.path)
+    sys.path[:] = [p for p in kept if not any(Path(p).is_relative_to(b) for b in blender)]
+    try:
+        yield
+    finally:
+        sys.path[:] = kept
+
+
+def _cluster(args: argparse.Namespace):
+    """A local cluster of ``--workers`` single-thread processes; for ``--scheduler``,
+    nothing to start (None)."""
+    if args.workers is None:
+        return contextlib.nullcontext()
+    import dask
+    from dask.distributed import LocalCluster
+
+    dask.config.set({"distributed.scheduler.allowed-failures": WORKER_DEATHS_PER_INPUT - 1})
+    return LocalCluster(
+        n_workers=args.workers, threads_per_worker=1, processes=True, dashboard_address=None
+    )
+
+
+def run_on_cluster(
+    paths: list[Path],
+    names: list[str],
+    args: argparse.Namespace,
+    progress: Callable[[int, int, dict], None],
+) -> list[dict]:
+    """Run every input as a task; ``progress(done, total, record)`` as each finishes;
+    -> the records in input order. Raises ``StoppedBatch`` (with the rows so far) on
+    Ctrl-C or an output a worker cannot write, after cancelling what is left."""
+    from dask.distributed import Client, as_completed
+    from distributed.scheduler import KilledWorker
+
+    from motion_cli.batch import StoppedBatch
+
+    rows: list[dict | None] = [None] * len(paths)
+    with (
+        _without_blender_paths(),  # also while a dead worker's nanny starts it again
+        _cluster(args) as cluster,
+        Client(cluster or args.scheduler) as client,
+    ):
+        futures = {
+            client.submit(run_input_task, path, name, args, key=f"input-{i}-{name}",
+                          retries=RETRIES): i
+            for i, (path, name) in enumerate(zip(paths, names, strict=True))
+        }
+        try:
+            for done, future in enumerate(as_completed(futures), start=1):
+                i = futures[future]
+                try:
+                    rows[i] = future.result()
+                except KilledWorker:
+                    rows[i] = records.missing_row(
+                        paths[i], names[i], f"its worker died each of {WORKER_DEATHS_PER_INPUT} "
+                        "times it ran it (did Blender crash?); run it alone to see why",
+                    )
+                progress(done, len(paths), rows[i])
+        except (KeyboardInterrupt, records.OutputError) as error:
+            client.cancel(list(futures))
+            interrupted = isinstance(error, KeyboardInterrupt)
+            reason = "interrupted (Ctrl-C) before it finished" if interrupted else (
+                f"not finished: the batch stopped ({error})"
+            )
+            raise StoppedBatch(
+                [row or records.missing_row(p, n, reason)
+                 for row, p, n in zip(rows, paths, names, strict=True)],
+                error,
+            ) from None
+    return rows
