@@ -45,14 +45,18 @@ Scripts embedded in .blend files never run: files open with auto-run off.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import re
+import signal
 import sys
 import tempfile
+import threading
 import time
 import traceback
 from collections import Counter
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -365,7 +369,10 @@ def _trimmed_bvh(take: BvhFile, rows: slice, path: Path) -> Path:
     if values.shape[1:] != (take.channels,):
         raise wrong
     lines = [*take.header, f"Frames: {len(kept)}", take.frame_time_line, *kept]
-    path.write_text("\n".join(lines) + "\n")
+    try:
+        path.write_text("\n".join(lines) + "\n")
+    except OSError as error:  # the temporary folder is full: so it is for every input
+        raise OutputError(error.errno, f"cannot write {path}: {error.strerror}") from error
     return path
 
 
@@ -681,8 +688,10 @@ def run_one(path: Path, name: str, args: argparse.Namespace) -> dict:
     before = max(CYCLE_HISTORY_SECONDS, LEAD_IN_SECONDS)
     choice = CutChoice(args.cut, args.cut_fraction, before, args.horizon)
     obj, cut = load_take(path, choice)
+    _stop_if_asked()
     scene = bpy.context.scene
     measured = continue_take(obj, scene, args, cut)
+    _stop_if_asked()
     out = args.out / name
     fps = scene_fps(scene)
     errors = errors_record(path, measured, cut, fps)
@@ -692,6 +701,7 @@ def run_one(path: Path, name: str, args: argparse.Namespace) -> dict:
         records.write_text(out / "errors.svg", plot.error_svg(errors["horizon_ms"], series))
         _save_png(plot.error_png(errors["horizon_ms"], series), out / "errors.png")
     save_result_blend(obj, out / "result.blend")
+    _stop_if_asked()
     if not args.no_render:
         title = f"{path.name}: {measured.model} after frame {cut}"
         render_comparison(obj, scene, args, errors, title, out)
@@ -718,6 +728,35 @@ def _one_line(error: Exception) -> str:
     return text.splitlines()[0] if text else type(error).__name__
 
 
+_ctrl_c = threading.Event()  # Ctrl-C was pressed: stop at the next step
+
+
+def _stop_if_asked() -> None:
+    if _ctrl_c.is_set():
+        raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def _noticing_ctrl_c(at_once: bool) -> Iterator[None]:
+    """Ctrl-C stops the batch at the end of the step under way (loading, continuing,
+    saving, rendering), a second one at once: a KeyboardInterrupt inside one of
+    Blender's operators comes out as the operator's error, with Blender's traceback.
+    ``at_once``: no step to wait for (Blender runs elsewhere)."""
+
+    def interrupt(signum, frame):
+        if at_once or _ctrl_c.is_set():
+            raise KeyboardInterrupt
+        _ctrl_c.set()
+        print("stopping after this step (Ctrl-C again: at once)", file=sys.stderr, flush=True)
+
+    previous = signal.signal(signal.SIGINT, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        _ctrl_c.clear()
+
+
 def run_input(path: Path, name: str, args: argparse.Namespace) -> dict:
     """The batch's unit of work, for any scheduler: one input into ``OUT/name/``, with
     the folder marked incomplete until it is done and its record written last;
@@ -729,6 +768,8 @@ def run_input(path: Path, name: str, args: argparse.Namespace) -> dict:
     try:
         row = run_one(path, name, args)
     except Exception as error:
+        if _ctrl_c.is_set():  # a second Ctrl-C inside an operator: its error
+            raise KeyboardInterrupt from None
         row = records.missing_row(path, name, _one_line(error))
         if isinstance(error, OutputError):
             records.finish_input(folder, row)
@@ -755,6 +796,7 @@ def run_serially(paths: list[Path], names: list[str], args: argparse.Namespace) 
     for i, (path, name) in enumerate(zip(paths, names, strict=True), start=1):
         print(f"[{i}/{len(paths)}] {path} -> {name}/ ...", flush=True)
         try:
+            _stop_if_asked()
             rows.append(run_input(path, name, args))
         except (KeyboardInterrupt, OutputError) as error:
             interrupted = isinstance(error, KeyboardInterrupt)
@@ -815,7 +857,8 @@ def main(argv: list[str] | None = None) -> int:
                 rows = records.merge(args.out, args.inputs, names)
             else:
                 try:
-                    rows = _scheduled(args.inputs, names, args)
+                    with _noticing_ctrl_c(at_once=args.workers or args.scheduler):
+                        rows = _scheduled(args.inputs, names, args)
                 except StoppedBatch as stopped:
                     return _stopped(args.out, stopped)
                 records.write_summary(args.out, rows)

@@ -33,6 +33,9 @@ INCOMPLETE_TEXT = (
 class OutputError(OSError):
     """An output the batch cannot write (disk full, no permission); the batch stops."""
 
+    def __str__(self) -> str:
+        return str(self.strerror)  # the path and why; OSError would add "[Errno N]"
+
 
 def write_atomic(path: Path, write: Callable[[Path], object]) -> None:
     """Have ``write(temporary_path)`` write the file, then rename it to ``path``: a

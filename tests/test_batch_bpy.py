@@ -12,6 +12,8 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
+from batch_inputs import walk_bvh  # noqa: E402
+
 from blender_addon.actions import fcurves_of  # noqa: E402
 from motion_cli import batch  # noqa: E402
 from motion_core import datasets  # noqa: E402
@@ -180,11 +182,6 @@ def test_demo_continues_the_generated_walk(tmp_path, capsys):
     assert (tmp_path / "walk.blend").is_file() and (tmp_path / "walk" / "result.blend").is_file()
 
 
-def _walk_bvh(path: Path, seconds: float = 4.0) -> Path:
-    write_bvh(path, rows_to_absolute(walk_cycle(H36M, seconds), H36M), H36M)
-    return path
-
-
 def _strict_json(path: Path) -> dict:
     return json.loads(path.read_text(), parse_constant=lambda c: pytest.fail(f"{c} in {path}"))
 
@@ -192,8 +189,8 @@ def _strict_json(path: Path) -> dict:
 def test_inputs_with_the_same_stem_get_their_own_folders(tmp_path):
     (tmp_path / "a").mkdir()
     (tmp_path / "b").mkdir()
-    inputs = [_walk_bvh(tmp_path / "a" / "walk.bvh"), _walk_bvh(tmp_path / "b" / "walk.bvh", 3.0),
-              _walk_bvh(tmp_path / "walk.v1.bvh", 5.0)]
+    inputs = [walk_bvh(tmp_path / "a" / "walk.bvh"), walk_bvh(tmp_path / "b" / "walk.bvh", 3.0),
+              walk_bvh(tmp_path / "walk.v1.bvh", 5.0)]
     out = tmp_path / "out"
     args = ["--out", str(out), "--model", "zero-velocity", "--horizon", "0.2", "--no-render"]
     assert batch.main([str(p) for p in inputs] + args) == 0
@@ -216,7 +213,7 @@ def test_output_names_are_unique_readable_and_repeatable():
 
 
 def test_unreadable_inputs_fail_with_one_line_reasons(tmp_path, capsys):
-    good = _walk_bvh(tmp_path / "good.bvh")
+    good = walk_bvh(tmp_path / "good.bvh")
     text = good.read_text()
     (tmp_path / "empty.bvh").write_text("")
     (tmp_path / "truncated.bvh").write_text(text[: len(text) * 2 // 3])
@@ -245,7 +242,7 @@ def test_an_unusable_out_folder_stops_before_any_work(tmp_path, capsys, kind):
     blocker.write_text("not a folder")
     out = {"file": blocker, "inside a file": blocker / "out",
            "unwritable": Path("/proc/motion_batch_out")}[kind]
-    take = _walk_bvh(tmp_path / "walk.bvh")
+    take = walk_bvh(tmp_path / "walk.bvh")
     assert batch.main([str(take), "--out", str(out), "--no-render"]) == 2
     printed = capsys.readouterr()
     assert "--out" in printed.err and "Traceback" not in printed.err
@@ -258,7 +255,7 @@ def _world_pose(obj) -> np.ndarray:
 
 
 def test_a_long_bvh_is_read_only_around_the_cut_at_its_own_frames(tmp_path):
-    long = _walk_bvh(tmp_path / "long.bvh", 60.0)  # 1500 frames at 25 fps
+    long = walk_bvh(tmp_path / "long.bvh", 60.0)  # 1500 frames at 25 fps
     choice = batch.CutChoice(None, 0.5, 2.5, 1.0)
     obj, cut = batch.load_take(long, choice)
     first, last = obj.animation_data.action.frame_range

@@ -62,18 +62,23 @@ def _without_blender_paths() -> Iterator[None]:
         sys.path[:] = kept
 
 
-def _cluster(args: argparse.Namespace):
+@contextlib.contextmanager
+def _cluster(args: argparse.Namespace) -> Iterator[object]:
     """A local cluster of ``--workers`` single-thread processes; for ``--scheduler``,
     nothing to start (None)."""
     if args.workers is None:
-        return contextlib.nullcontext()
+        yield None
+        return
     import dask
     from dask.distributed import LocalCluster
 
-    dask.config.set({"distributed.scheduler.allowed-failures": WORKER_DEATHS_PER_INPUT - 1})
-    return LocalCluster(
-        n_workers=args.workers, threads_per_worker=1, processes=True, dashboard_address=None
-    )
+    with (
+        dask.config.set({"distributed.scheduler.allowed-failures": WORKER_DEATHS_PER_INPUT - 1}),
+        LocalCluster(
+            n_workers=args.workers, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+    ):
+        yield cluster
 
 
 def run_on_cluster(
