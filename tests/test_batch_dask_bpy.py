@@ -3,13 +3,13 @@ worker killed mid-run loses no input and duplicates none."""
 
 import json
 import os
-import signal
 from pathlib import Path
 
 import pytest
 
 bpy = pytest.importorskip("bpy")
 distributed = pytest.importorskip("distributed")
+psutil = pytest.importorskip("psutil")  # distributed's own dependency
 
 from batch_inputs import walk_bvh  # noqa: E402
 
@@ -62,7 +62,7 @@ def test_a_worker_killed_mid_run_loses_no_input_and_duplicates_none(serial_run, 
     out = tmp_path / "cluster"
     args = batch._arguments([*map(str, inputs), "--out", str(out), *OPTIONS, "--workers", "2"])
     names = batch.output_names(inputs)
-    finished, killed = [], []
+    finished, killed, blender = [], [], []
 
     def kill_a_busy_worker_once(done: int, total: int, row: dict) -> None:
         finished.append(row["input"])
@@ -72,11 +72,16 @@ def test_a_worker_killed_mid_run_loses_no_input_and_duplicates_none(serial_run, 
         busy = [address for address, keys in client.processing().items() if keys]
         if busy:
             running = client.processing()[busy[0]]
-            os.kill(client.run(os.getpid, workers=busy[:1])[busy[0]], signal.SIGKILL)
+            worker = psutil.Process(client.run(os.getpid, workers=busy[:1])[busy[0]])
+            blender.extend(worker.children())
+            worker.kill()
             killed.append(running)
 
     rows = dask_batch.run_on_cluster(inputs, names, args, kill_a_busy_worker_once)
     assert killed, "no worker was busy to kill"
+    assert blender, "the killed worker had no Blender process"
+    gone, alive = psutil.wait_procs(blender, timeout=10)
+    assert not alive, "the killed worker's Blender lives on"  # it would write on its own
     assert sorted(finished) == sorted(map(str, inputs))  # each input reported once
     assert [row["input"] for row in rows] == [str(p) for p in inputs]
     records.write_summary(out, rows)
