@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import subprocess
 import sys
 import tempfile
@@ -24,19 +23,33 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 VARYING = ("seconds", "outputs")  # per run, not results
+SAMPLE_SECONDS = 0.2  # how often the process tree's CPU times are read
 
 
 def timed_batch(inputs: list[str], out: Path, extra: list[str]) -> tuple[float, float]:
-    """-> (wall seconds, CPU seconds of the batch and every process under it)."""
+    """-> (wall seconds, CPU seconds of the batch and every process under it, as last
+    seen by sampling the process tree: processes a cluster ends are not all waited for,
+    so the kernel's count of children's time would miss them)."""
+    import psutil
+
     command = [sys.executable, "-m", "motion_cli.batch", *inputs, "--out", str(out),
                "--no-render", *extra]  # fmt: skip
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     started = time.perf_counter()
-    subprocess.run(command, cwd=ROOT, check=True, capture_output=True,
-                   env={**os.environ, "OMP_NUM_THREADS": "1"})  # fmt: skip
+    batch = psutil.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                         env={**os.environ, "OMP_NUM_THREADS": "1"})  # fmt: skip
+    cpu = {}
+    while batch.poll() is None:
+        for process in [batch, *batch.children(recursive=True)]:
+            try:
+                times = process.cpu_times()
+                cpu[process.pid] = times.user + times.system
+            except psutil.Error:
+                pass
+        time.sleep(SAMPLE_SECONDS)
     wall = time.perf_counter() - started
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return wall, after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
+    if batch.returncode != 0:
+        raise SystemExit(f"{' '.join(command)} failed ({batch.returncode})")
+    return wall, sum(cpu.values())
 
 
 def differences(serial: Path, cluster: Path) -> list[str]:

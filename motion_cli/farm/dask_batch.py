@@ -46,20 +46,29 @@ def run_input_task(path: Path, name: str, args: argparse.Namespace) -> dict:
 
 
 @contextlib.contextmanager
-def _without_blender_paths() -> Iterator[None]:
-    """Keep Blender's script folders out of ``sys.path`` while local workers start:
-    they inherit it, and with ``bpy``'s own ``scripts/modules`` first there, their
-    ``import bpy`` finds that folder's package instead of the module."""
+def _spawning_without_blender() -> Iterator[None]:
+    """Local workers start as fresh processes (multiprocessing's spawn) that are given
+    the client's ``sys.path`` and import its main module again: while they may start
+    (a dead worker's nanny starts it again), keep Blender out of both. Blender puts
+    its script folders first in ``sys.path``, where a worker's ``import bpy`` would
+    find the folder's package instead of the module, and the main module (the batch)
+    would import Blender into every worker, which only needs a Blender process of
+    its own (:class:`BlenderProcess`)."""
     import bpy
 
     blender = [Path(bpy.utils.resource_path(kind)) for kind in ("LOCAL", "USER", "SYSTEM")]
     blender = [folder for folder in blender if folder.parts[1:]]  # "" would be every path
     kept = list(sys.path)
+    main = sys.modules["__main__"]
+    main_names = {key: main.__dict__.pop(key) for key in ("__spec__", "__file__") if
+                  key in main.__dict__}  # fmt: skip
+    main.__spec__ = None  # spawn then has no main module to import
     sys.path[:] = [p for p in kept if not any(Path(p).is_relative_to(b) for b in blender)]
     try:
         yield
     finally:
         sys.path[:] = kept
+        main.__dict__.update(main_names)
 
 
 @contextlib.contextmanager
@@ -97,7 +106,7 @@ def run_on_cluster(
 
     rows: list[dict | None] = [None] * len(paths)
     with (
-        _without_blender_paths(),  # also while a dead worker's nanny starts it again
+        _spawning_without_blender(),
         _cluster(args) as cluster,
         Client(cluster or args.scheduler) as client,
     ):
