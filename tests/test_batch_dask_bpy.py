@@ -3,6 +3,7 @@ worker killed mid-run loses no input and duplicates none."""
 
 import json
 import os
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -57,34 +58,73 @@ def test_a_local_cluster_gives_the_serial_results(serial_run, tmp_path, capsys):
     )
 
 
-def test_a_worker_killed_mid_run_loses_no_input_and_duplicates_none(serial_run, tmp_path):
-    inputs, serial = serial_run
-    out = tmp_path / "cluster"
-    args = batch._arguments([*map(str, inputs), "--out", str(out), *OPTIONS, "--workers", "2"])
-    names = batch.output_names(inputs)
-    finished, killed, blender = [], [], []
+def _kill_once(killed: list, victims: Callable[[], list]) -> Callable:
+    """A progress callback that, as the first input finishes, kills what ``victims()``
+    gives (processes running another input) and notes what it killed."""
+    finished = []
 
-    def kill_a_busy_worker_once(done: int, total: int, row: dict) -> None:
+    def progress(done: int, total: int, row: dict) -> None:
         finished.append(row["input"])
-        if killed:
-            return
-        client = distributed.get_client()
-        busy = [address for address, keys in client.processing().items() if keys]
-        if busy:
-            running = client.processing()[busy[0]]
-            worker = psutil.Process(client.run(os.getpid, workers=busy[:1])[busy[0]])
-            blender.extend(worker.children())
-            worker.kill()
-            killed.append(running)
+        if not killed:
+            for process in victims():
+                process.kill()
+                killed.append(process)
 
-    rows = dask_batch.run_on_cluster(inputs, names, args, kill_a_busy_worker_once)
-    assert killed, "no worker was busy to kill"
-    assert blender, "the killed worker had no Blender process"
-    gone, alive = psutil.wait_procs(blender, timeout=10)
-    assert not alive, "the killed worker's Blender lives on"  # it would write on its own
-    assert sorted(finished) == sorted(map(str, inputs))  # each input reported once
+    progress.finished = finished
+    return progress
+
+
+def _check_the_run(inputs, names, rows, out, serial, killed, progress) -> None:
+    assert killed, "nothing was running to kill"
+    gone, alive = psutil.wait_procs(killed, timeout=10)
+    assert not alive
+    assert sorted(progress.finished) == sorted(map(str, inputs))  # each input reported once
     assert [row["input"] for row in rows] == [str(p) for p in inputs]
     records.write_summary(out, rows)
     _assert_same_results(serial, out)
     for path, name in zip(inputs, names, strict=True):
         assert records.read_record(out / name, path)["status"] == "ok"
+
+
+def _blender_processes() -> list:
+    return [child for child in psutil.Process().children(recursive=True)
+            if "motion_cli.farm.blender_worker" in " ".join(child.cmdline())]  # fmt: skip
+
+
+def test_a_blender_killed_mid_input_loses_no_input_and_duplicates_none(serial_run, tmp_path):
+    """A local cluster's workers are threads here; what dies is a worker's Blender."""
+    inputs, serial = serial_run
+    out = tmp_path / "cluster"
+    args = batch._arguments([*map(str, inputs), "--out", str(out), *OPTIONS, "--workers", "2"])
+    names = batch.output_names(inputs)
+    killed = []
+    progress = _kill_once(killed, lambda: _blender_processes()[:1])
+    rows = dask_batch.run_on_cluster(inputs, names, args, progress)
+    _check_the_run(inputs, names, rows, out, serial, killed, progress)
+
+
+def test_a_worker_process_killed_mid_run_loses_no_input_and_duplicates_none(serial_run,
+                                                                           tmp_path):  # fmt: skip
+    """A cluster of worker processes (--scheduler): a busy worker is killed, and its
+    Blender with it; its input runs again on the other worker."""
+    inputs, serial = serial_run
+    out = tmp_path / "cluster"
+    names = batch.output_names(inputs)
+    killed = []
+
+    def busy_worker_and_its_blender() -> list:
+        client = distributed.get_client()
+        busy = [address for address, keys in client.processing().items() if keys]
+        if not busy:
+            return []
+        worker = psutil.Process(client.run(os.getpid, workers=busy[:1])[busy[0]])
+        return [worker, *worker.children()]
+
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:  # fmt: skip
+        args = batch._arguments([*map(str, inputs), "--out", str(out), *OPTIONS,
+                                 "--scheduler", cluster.scheduler_address])  # fmt: skip
+        progress = _kill_once(killed, busy_worker_and_its_blender)
+        rows = dask_batch.run_on_cluster(inputs, names, args, progress)
+    assert len(killed) == 2  # the worker and its Blender process
+    _check_the_run(inputs, names, rows, out, serial, killed, progress)
