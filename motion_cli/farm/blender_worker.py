@@ -32,11 +32,14 @@ class BlenderDied(RuntimeError):
     """The Blender process ended while running an input (a crash): run it again."""
 
 
+_prctl = ctypes.CDLL(None).prctl if sys.platform == "linux" else None  # found before any fork
+
+
 def _die_with_parent() -> None:
     """In the child, before exec: be killed with the thread that started it, so a worker
     that dies takes its Blender with it and no orphan writes into an input's folder
     while the input runs again elsewhere."""
-    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    _prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
 
 
 class BlenderProcess:
@@ -50,7 +53,7 @@ class BlenderProcess:
         self.process = subprocess.Popen(
             [sys.executable, "-m", "motion_cli.farm.blender_worker", str(write_end)],
             stdin=subprocess.PIPE, pass_fds=(write_end,), env=environment,
-            preexec_fn=_die_with_parent if sys.platform == "linux" else None,
+            preexec_fn=_die_with_parent if _prctl else None,
         )
         os.close(write_end)
         self.replies = os.fdopen(read_end, "rb")
@@ -76,6 +79,9 @@ class BlenderProcess:
 
 
 def serve(reply_fd: int) -> None:
+    # Ctrl-C at the terminal reaches every process of the batch: the client stops the
+    # run, and this process ends with it (its stdin closes, or the thread dies).
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     from motion_cli import batch  # here, on this process's main thread: Blender's
 
     with os.fdopen(reply_fd, "wb") as replies:
