@@ -4,8 +4,8 @@
 
 Blender must run on the thread that started it (``bpy`` crashes when its
 operators are called from another), and a scheduler's worker runs tasks on
-threads of its own; so a worker keeps one of these processes per task thread
-(:class:`BlenderProcess`) and hands it inputs. It reads pickled requests
+threads of its own; so a worker keeps one of these processes per task running
+at once (:class:`BlenderProcess`) and hands it inputs. It reads pickled requests
 ``(path, name, args)`` on stdin, runs :func:`motion_cli.batch.run_input` for
 each and writes a pickled reply on ``REPLY_FD`` (stdout is Blender's log). It
 ends when stdin closes, or with the worker that started it.
@@ -43,7 +43,7 @@ def _die_with_parent() -> None:
 
 
 class BlenderProcess:
-    """One Blender process kept by a worker thread; :meth:`run` one input in it."""
+    """One Blender process kept by a worker; :meth:`run` one input in it at a time."""
 
     def __init__(self) -> None:
         read_end, write_end = os.pipe()

@@ -2,11 +2,11 @@
 cluster of N workers, ``--scheduler ADDRESS`` uses a running one.
 
 Each task is :func:`motion_cli.batch.run_input` (one input into its folder, its
-record written last), run in a Blender process that the worker thread keeps
-(:class:`~motion_cli.farm.blender_worker.BlenderProcess`: ``bpy`` must run on the
-thread that started it, and a crash in Blender then takes only that process).
-A local cluster's workers are threads of this process, each with its Blender
-process, so nothing but Blender is started per worker. When a Blender process
+record written last), run in a Blender process the worker keeps, one per task
+running at once (:class:`~motion_cli.farm.blender_worker.BlenderProcess`: ``bpy``
+must run on the thread that started it, and a crash in Blender then takes only
+that process). A local cluster's workers are threads of this process, and their
+Blender processes start before the cluster does. When a Blender process
 dies on an input, the input runs again in a fresh one (:data:`RETRIES`); when a
 cluster's worker process dies (killed, its machine gone) its Blender dies with
 it and the scheduler runs its input on another worker. The merge reads one
@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import threading
+import queue
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -29,20 +29,36 @@ from motion_cli.farm.blender_worker import BlenderDied, BlenderProcess
 # fails, saying so): a take that crashes Blender every time must not go on forever.
 RETRIES = 2
 
-_blender = threading.local()  # this worker thread's Blender process
+_idle_blenders: queue.SimpleQueue[BlenderProcess] = queue.SimpleQueue()  # this process's
+
+
+def start_blenders(count: int) -> None:
+    """Start ``count`` Blender processes now, on this thread, to be used by the tasks
+    that run here (a local cluster's workers): they load while the cluster starts."""
+    for _ in range(count):
+        _idle_blenders.put(BlenderProcess())
+
+
+def close_blenders() -> None:
+    """End this process's idle Blender processes."""
+    while True:
+        try:
+            _idle_blenders.get_nowait().close()
+        except queue.Empty:
+            return
 
 
 def run_input_task(path: Path, name: str, args: argparse.Namespace) -> dict:
-    """On a worker: run one input in this worker thread's Blender process (started on
-    its first input); -> its record. If Blender dies on it, the task fails and is
-    retried with a fresh Blender."""
-    if getattr(_blender, "process", None) is None:
-        _blender.process = BlenderProcess()
+    """On a worker: run one input in an idle Blender process of this worker's (one is
+    started if none is idle: one per task running at once); -> its record. If Blender
+    dies on it, the task fails and is retried with a fresh Blender."""
     try:
-        return _blender.process.run(path, name, args)
-    except BlenderDied:
-        _blender.process = None
-        raise
+        blender = _idle_blenders.get_nowait()
+    except queue.Empty:
+        blender = BlenderProcess()
+    row = blender.run(path, name, args)  # BlenderDied: this one is not put back
+    _idle_blenders.put(blender)
+    return row
 
 
 @contextlib.contextmanager
@@ -75,7 +91,16 @@ def run_on_cluster(
     from motion_cli.batch import StoppedBatch
 
     rows: list[dict | None] = [None] * len(paths)
-    with _cluster(args) as cluster, Client(cluster or args.scheduler) as client:
+    local = args.workers is not None
+    if local:
+        start_blenders(min(args.workers, len(paths)))
+    with (
+        contextlib.ExitStack() as stack,
+        _cluster(args) as cluster,
+        Client(cluster or args.scheduler) as client,
+    ):
+        if local:  # (a cluster's workers keep theirs for the next run)
+            stack.callback(close_blenders)
         futures = {
             client.submit(run_input_task, path, name, args, key=f"input-{i}-{name}",
                           retries=RETRIES): i  # fmt: skip
