@@ -220,7 +220,7 @@ def takes() -> dict[str, CanonicalMotion]:
     """A take that repeats and, with the data set, one that does not: 4 s of absolute
     H3.6M rows at 25 Hz each."""
     walk = rows_to_absolute(walk_cycle(H36M, 4.0), H36M)
-    out = {"repeating (walk)": CanonicalMotion.from_frames(walk)}
+    out = {"repeating (walk)": CanonicalMotion.from_frames(walk, H36M, 25.0)}
     try:
         from motion_core import datasets
 
@@ -228,7 +228,7 @@ def takes() -> dict[str, CanonicalMotion]:
         take = datasets.load_take(datasets.h36m_take(datasets.H36M_TEST_SUBJECT,
                                                      "phoning", 1), root)
         out["not repeating (phoning)"] = CanonicalMotion.from_frames(
-            rows_to_absolute(take[200:300], H36M))
+            rows_to_absolute(take[200:300], H36M), H36M, 25.0)
     except datasets.MissingDataError:
         print("  (no H3.6M data set: set MOTION_DATA for the take that does not repeat)")
     return out
@@ -256,7 +256,7 @@ sys.path.insert(0, {root!r})
 import bpy
 import blender_addon
 from motion_core import continuation
-from motion_core.retarget import CanonicalMotion
+from motion_core.motion import CanonicalMotion
 from motion_core.root_motion import rows_to_absolute
 from motion_core.sample_takes import walk_cycle
 from motion_core.skeleton import H36M
@@ -279,7 +279,7 @@ def best(fn, n):
     return out
 operator = best(lambda: bpy.ops.motion.continue_motion(), {repeats})
 predictor = continuation.resolve_predictor({model!r}, "h36m")
-history = CanonicalMotion.from_frames(frames[:63])
+history = CanonicalMotion.from_frames(frames[:63], H36M, 25.0)
 core = best(lambda: continuation.continue_motion(history, predictor, 25), {repeats})
 print("RESULT", len(obj.pose.bones), operator, core)
 """
