@@ -7,11 +7,9 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
+from walk_rig import walk_rig  # noqa: E402
+
 from blender_addon import actions, session  # noqa: E402
-from motion_core.root_motion import rows_to_absolute  # noqa: E402
-from motion_core.sample_takes import walk_cycle  # noqa: E402
-from motion_core.skeleton import H36M  # noqa: E402
-from sample_rigs.rigs import build_rig, key_take  # noqa: E402
 
 CUT = 76  # at 25 fps: 3 s of history, between keys 71 and 81 of a take keyed every 10
 BEFORE = np.linspace(1.0, CUT, 751)  # every tenth of a frame up to the cut
@@ -20,8 +18,7 @@ _KEY = bpy.types.Keyframe.bl_rna.properties
 
 @pytest.fixture
 def walker(addon_scene):
-    obj = build_rig("h36m", name="Walker")
-    key_take(obj, rows_to_absolute(walk_cycle(H36M, 5.0), H36M), action_name="walk")
+    obj = walk_rig()
     addon_scene.frame_set(CUT)
     return obj
 

@@ -9,21 +9,17 @@ import pytest
 bpy = pytest.importorskip("bpy")
 
 from action_keys import snapshot  # noqa: E402
+from walk_rig import walk_rig  # noqa: E402
 
 from blender_addon import actions, result_state, session  # noqa: E402
-from motion_core.root_motion import rows_to_absolute  # noqa: E402
-from motion_core.sample_takes import walk_cycle  # noqa: E402
-from motion_core.skeleton import H36M  # noqa: E402
-from sample_rigs.rigs import build_rig, key_take  # noqa: E402
+from sample_rigs.rigs import build_rig  # noqa: E402
 
 CUT = 76  # at 25 fps: 3 s of history, 1 s of truth after it
 LAYERED = bpy.app.version >= (4, 4, 0)
 
 
 def walker(name="Walker"):
-    obj = build_rig("h36m", name=name)
-    key_take(obj, rows_to_absolute(walk_cycle(H36M, 5.0), H36M), action_name=f"{name} walk")
-    return obj
+    return walk_rig(name, f"{name} walk")
 
 
 @pytest.fixture

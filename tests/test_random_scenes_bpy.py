@@ -13,11 +13,9 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
+from walk_rig import walk_rig  # noqa: E402
+
 from blender_addon import actions, result_state, session  # noqa: E402
-from motion_core.root_motion import rows_to_absolute  # noqa: E402
-from motion_core.sample_takes import walk_cycle  # noqa: E402
-from motion_core.skeleton import H36M  # noqa: E402
-from sample_rigs.rigs import build_rig, key_take  # noqa: E402
 
 SEED, COUNT = 20261221, 200
 LAYERED = bpy.app.version >= (4, 4, 0)
@@ -90,8 +88,7 @@ def user_data() -> dict:
 def make_scene(rng, scene):
     """A walker whose take mixes what the generator draws. -> (walker, the take, cut,
     whether Continue must refuse)."""
-    obj = build_rig("h36m", name="Walker")
-    key_take(obj, rows_to_absolute(walk_cycle(H36M, 5.0), H36M), action_name="walk")
+    obj = walk_rig()
     take = obj.animation_data.action
     step = int(rng.choice([1, 3, 7, 10]))
     for curve in actions.fcurves_of(take, obj):
