@@ -158,3 +158,19 @@ def test_a_linked_armature_or_take_is_refused(walker, tmp_path, override):
         continued(obj)
     assert not result_state.has(obj) and ghost_of(obj) is None
     assert obj.animation_data.action == take
+
+
+def test_a_state_saved_with_names_is_read_by_them(walker):
+    """A file saved before the state kept pointers: its names are looked up once."""
+    take = walker.animation_data.action
+    result = continued(walker).action
+    walker[result_state.KEY] = {"original": take.name, "model": "constant-velocity",
+                                "skeleton": "h36m", "cut_frame": CUT, "action": result.name,
+                                "method": "held", "error_mm": [1.0], "error_seconds": [0.04],
+                                "error_scene": [0.001]}
+    state = result_state.read(walker)
+    assert state.take == take and state.variations[0].action == result
+    assert session.playing_variation(walker) == 1 and state.variations[0].error_mm == (1.0,)
+    name = result.name
+    assert bpy.ops.motion.discard_continuation() == {"FINISHED"}
+    assert walker.animation_data.action == take and name not in bpy.data.actions
