@@ -9,21 +9,17 @@ import pytest
 bpy = pytest.importorskip("bpy")
 
 from action_keys import snapshot  # noqa: E402
+from walk_rig import walk_rig  # noqa: E402
 
 from blender_addon import mapping, result_state, session  # noqa: E402
 from blender_addon.ghost import ghost_of  # noqa: E402
-from motion_core.root_motion import rows_to_absolute  # noqa: E402
-from motion_core.sample_takes import walk_cycle  # noqa: E402
-from motion_core.skeleton import H36M  # noqa: E402
-from sample_rigs.rigs import build_rig, key_take  # noqa: E402
 
 CUT = 76  # at 25 fps: 3 s of history, 1 s of truth after it
 
 
 @pytest.fixture
 def walker(addon_scene):
-    obj = build_rig("h36m", name="Walker")
-    key_take(obj, rows_to_absolute(walk_cycle(H36M, 5.0), H36M), action_name="walk")
+    obj = walk_rig()
     for other in bpy.data.objects:
         other.select_set(other == obj)
     bpy.context.view_layer.objects.active = obj
@@ -162,3 +158,19 @@ def test_a_linked_armature_or_take_is_refused(walker, tmp_path, override):
         continued(obj)
     assert not result_state.has(obj) and ghost_of(obj) is None
     assert obj.animation_data.action == take
+
+
+def test_a_state_saved_with_names_is_read_by_them(walker):
+    """A file saved before the state kept pointers: its names are looked up once."""
+    take = walker.animation_data.action
+    result = continued(walker).action
+    walker[result_state.KEY] = {"original": take.name, "model": "constant-velocity",
+                                "skeleton": "h36m", "cut_frame": CUT, "action": result.name,
+                                "method": "held", "error_mm": [1.0], "error_seconds": [0.04],
+                                "error_scene": [0.001]}
+    state = result_state.read(walker)
+    assert state.take == take and state.variations[0].action == result
+    assert session.playing_variation(walker) == 1 and state.variations[0].error_mm == (1.0,)
+    name = result.name
+    assert bpy.ops.motion.discard_continuation() == {"FINISHED"}
+    assert walker.animation_data.action == take and name not in bpy.data.actions
