@@ -1,12 +1,35 @@
-"""What many tests share: running the add-on's operators as a user would.
+"""What many tests share: running the add-on's operators as a user would, comparing an
+action's keys, the batch's generated inputs.
 
 The generated walking rig every Blender test continues is
 :func:`sample_rigs.rigs.walking_rig`.
 """
 
+from pathlib import Path
+
 import bpy
 
+from blender_addon import actions
+from motion_core.root_motion import rows_to_absolute
+from motion_core.sample_takes import walk_cycle
+from motion_core.skeleton import H36M
+from sample_rigs.bvh import write_bvh
 from sample_rigs.rigs import walking_rig
+
+
+def snapshot(action, obj) -> dict[tuple[str, int], dict]:
+    """Every channel's keys (co, handles, interpolation, ...), for checking that an
+    action did not change. -> {(data_path, index): {attribute: (K, ...) array}}"""
+    curves = actions.fcurves_of(action, obj)
+    return {(c.data_path, c.array_index): actions.read_keys(c) for c in curves}
+
+
+def walk_bvh(path: Path, seconds: float = 4.0) -> Path:
+    """A generated walk of ``seconds`` at 25 fps on the H3.6M skeleton, as BVH (the
+    batch's inputs)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_bvh(path, rows_to_absolute(walk_cycle(H36M, seconds), H36M), H36M)
+    return path
 
 
 def selected_walker(scene, cut: int, seconds: float = 6.0):

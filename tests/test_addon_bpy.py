@@ -5,8 +5,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from action_keys import snapshot  # noqa: E402
-from helpers import run_continue  # noqa: E402
+from helpers import run_continue, snapshot  # noqa: E402
 
 from blender_addon import actions, mapping, result_state, session  # noqa: E402
 from blender_addon.ghost import GHOST_OF, ghost_of  # noqa: E402

@@ -12,7 +12,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from batch_inputs import walk_bvh  # noqa: E402
+from helpers import walk_bvh  # noqa: E402
 
 from blender_addon.actions import fcurves_of  # noqa: E402
 from motion_cli import batch  # noqa: E402

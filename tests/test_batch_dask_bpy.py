@@ -12,7 +12,7 @@ bpy = pytest.importorskip("bpy")
 distributed = pytest.importorskip("distributed")
 psutil = pytest.importorskip("psutil")  # distributed's own dependency
 
-from batch_inputs import walk_bvh  # noqa: E402
+from helpers import walk_bvh  # noqa: E402
 
 from motion_cli import batch, records  # noqa: E402
 from motion_cli.farm import dask_batch  # noqa: E402

@@ -15,7 +15,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from batch_inputs import walk_bvh  # noqa: E402
+from helpers import walk_bvh  # noqa: E402
 
 from motion_cli import batch, records  # noqa: E402
 from motion_core.root_motion import rows_to_absolute  # noqa: E402

@@ -7,9 +7,8 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from walk_rig import walk_rig  # noqa: E402
-
 from blender_addon import actions, session  # noqa: E402
+from sample_rigs.rigs import walking_rig  # noqa: E402
 
 CUT = 76  # at 25 fps: 3 s of history, between keys 71 and 81 of a take keyed every 10
 BEFORE = np.linspace(1.0, CUT, 751)  # every tenth of a frame up to the cut
@@ -18,7 +17,7 @@ _KEY = bpy.types.Keyframe.bl_rna.properties
 
 @pytest.fixture
 def walker(addon_scene):
-    obj = walk_rig()
+    obj = walking_rig(5.0)
     addon_scene.frame_set(CUT)
     return obj
 

@@ -12,7 +12,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from action_keys import snapshot  # noqa: E402
+from helpers import snapshot  # noqa: E402
 
 from blender_addon import actions, result_state, session  # noqa: E402
 from blender_addon.ghost import COLLECTION, GHOST_OF, ensure_ghost, ghost_of  # noqa: E402

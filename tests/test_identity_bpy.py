@@ -8,18 +8,18 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from action_keys import snapshot  # noqa: E402
-from walk_rig import walk_rig  # noqa: E402
+from helpers import snapshot  # noqa: E402
 
 from blender_addon import mapping, result_state, session  # noqa: E402
 from blender_addon.ghost import ghost_of  # noqa: E402
+from sample_rigs.rigs import walking_rig  # noqa: E402
 
 CUT = 76  # at 25 fps: 3 s of history, 1 s of truth after it
 
 
 @pytest.fixture
 def walker(addon_scene):
-    obj = walk_rig()
+    obj = walking_rig(5.0)
     for other in bpy.data.objects:
         other.select_set(other == obj)
     bpy.context.view_layer.objects.active = obj

@@ -8,18 +8,17 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from action_keys import snapshot  # noqa: E402
-from walk_rig import walk_rig  # noqa: E402
+from helpers import snapshot  # noqa: E402
 
 from blender_addon import actions, result_state, session  # noqa: E402
-from sample_rigs.rigs import build_rig  # noqa: E402
+from sample_rigs.rigs import build_rig, walking_rig  # noqa: E402
 
 CUT = 76  # at 25 fps: 3 s of history, 1 s of truth after it
 LAYERED = bpy.app.version >= (4, 4, 0)
 
 
 def walker(name="Walker"):
-    return walk_rig(name, f"{name} walk")
+    return walking_rig(5.0, name=name, action_name=f"{name} walk")
 
 
 @pytest.fixture

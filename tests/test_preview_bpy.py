@@ -5,7 +5,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from helpers import selected_walker  # noqa: E402
+from helpers import selected_walker, snapshot  # noqa: E402
 
 from blender_addon import actions, preview, rig  # noqa: E402
 from motion_core.kinematics import CANONICAL_TO_BLENDER, forward_kinematics  # noqa: E402
@@ -21,18 +21,9 @@ def walker(addon_scene):
     return obj
 
 
-def take_keys(obj) -> dict:
-    action = obj.animation_data.action
-    out = {}
-    for curve in actions.fcurves_of(action, obj):
-        values = np.empty(2 * len(curve.keyframe_points))
-        curve.keyframe_points.foreach_get("co", values)
-        out[curve.data_path, curve.array_index] = values
-    return out
-
-
 def test_the_preview_shows_what_continue_writes_and_writes_nothing(addon_scene, walker):
-    before_keys, before_actions = take_keys(walker), len(bpy.data.actions)
+    take = walker.animation_data.action
+    before_keys, before_actions = snapshot(take, walker), len(bpy.data.actions)
     addon_scene.motion_continuation.live_preview = True  # the toggle draws at once
     shown = preview.current()
     assert shown is not None and preview.current_error() is None
@@ -41,9 +32,9 @@ def test_the_preview_shows_what_continue_writes_and_writes_nothing(addon_scene, 
     # Nothing the animator made was touched: the same action, keys, frame and datablocks.
     assert walker.animation_data.action.name == "walk"
     assert len(bpy.data.actions) == before_actions and addon_scene.frame_current == CUT
-    after = take_keys(walker)
+    after = snapshot(take, walker)
     assert after.keys() == before_keys.keys()
-    assert all(np.array_equal(after[k], before_keys[k]) for k in after)
+    assert all(np.array_equal(after[c][a], before_keys[c][a]) for c in after for a in after[c])
 
     assert bpy.ops.motion.continue_motion() == {"FINISHED"}
     instants = CUT + shown.seconds * addon_scene.render.fps

@@ -13,9 +13,8 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from walk_rig import walk_rig  # noqa: E402
-
 from blender_addon import actions, result_state, session  # noqa: E402
+from sample_rigs.rigs import walking_rig  # noqa: E402
 
 SEED, COUNT = 20261221, 200
 LAYERED = bpy.app.version >= (4, 4, 0)
@@ -88,7 +87,7 @@ def user_data() -> dict:
 def make_scene(rng, scene):
     """A walker whose take mixes what the generator draws. -> (walker, the take, cut,
     whether Continue must refuse)."""
-    obj = walk_rig()
+    obj = walking_rig(5.0)
     take = obj.animation_data.action
     step = int(rng.choice([1, 3, 7, 10]))
     for curve in actions.fcurves_of(take, obj):

@@ -7,8 +7,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from action_keys import snapshot  # noqa: E402
-from helpers import run_continue  # noqa: E402
+from helpers import run_continue, snapshot  # noqa: E402
 
 from blender_addon import actions, result_state, session  # noqa: E402
 from motion_core.recipe import OWN_CYCLE  # noqa: E402

@@ -8,8 +8,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from action_keys import snapshot  # noqa: E402
-from helpers import selected_walker  # noqa: E402
+from helpers import selected_walker, snapshot  # noqa: E402
 
 from blender_addon import panels, result_state, session  # noqa: E402
 from blender_addon.ghost import ghost_of  # noqa: E402
