@@ -150,6 +150,7 @@ def expected_after_apply(before: dict, after: dict, take, obj) -> None:
             before[key]["curves"][channel] = after[key]["curves"].get(channel)
 
 
+@pytest.mark.slow  # 200 scenes, about 3 minutes: the gate runs it, the fast lane does not
 @pytest.mark.parametrize("case", range(COUNT))
 def test_random_scene_seed_20261221_of_200(addon_scene, case):
     rng = np.random.default_rng([SEED, case])
