@@ -40,7 +40,7 @@ def test_the_hips_world_path_written_is_the_cores_continuation(rest, fps):
     settings = ContinuationSettings(model="dgcn", cut_frame=cut, horizon_seconds=1.0)
     plan = session.prepare(obj, scene, settings)
     (expected,) = run_steps(session.predict_steps(plan))
-    assert "planted feet held" in expected.method  # the root travelled on the feet
+    assert expected.recipe.travel_on_feet and expected.feet_held  # the root travelled on the feet
     result = session.continue_armature(obj, scene, settings)
     _, hips = world_targets_from_canonical(plan.binding, expected.motion)  # (rows, 3)
     rows = plan.clock.rows_at(cut, result.frames)  # between rows the keys play linearly
