@@ -648,10 +648,20 @@ def render_comparison(obj, scene, args, errors: dict, title: str, out: Path) -> 
         scene, obj, shadow, np.union1d(video, strip), cut, args.engine, args.size
     )
     legend = render.legend_entries(errors["model"], shadow is not None)
-    render.render_comparison(
-        stage, video, strip, lambda frame: captions(errors, fps, frame), legend, title, out,
-        fps / step,
-    )
+    # Rendered beside the folder's files and moved in once whole.
+    with tempfile.TemporaryDirectory(prefix=".render-", dir=out) as folder:
+        try:
+            video_path, strip_path = render.render_comparison(
+                stage, video, strip, lambda frame: captions(errors, fps, frame), legend, title,
+                Path(folder), fps / step,
+            )
+            if b"moov" not in video_path.read_bytes():  # MP4's index, written last
+                raise OSError(None, "the video is cut short (it has no index)")
+            for rendered in (video_path, strip_path):
+                os.replace(rendered, out / rendered.name)
+        except OSError as error:
+            raise OutputError(error.errno, f"cannot write the comparison video in {out}: "
+                              f"{error.strerror or error}") from error
 
 
 def _save_png(image: np.ndarray, path: Path) -> None:

@@ -17,7 +17,7 @@ bpy = pytest.importorskip("bpy")
 
 from batch_inputs import walk_bvh  # noqa: E402
 
-from motion_cli import batch, records  # noqa: E402
+from motion_cli import batch, records, render  # noqa: E402
 from motion_core.root_motion import rows_to_absolute  # noqa: E402
 from motion_core.sample_takes import walk_cycle  # noqa: E402
 from motion_core.skeleton import H36M  # noqa: E402
@@ -140,3 +140,25 @@ def test_a_relative_path_through_a_missing_folder_names_that_folder(tmp_path, mo
     error = _summary(out)[0]["error"]
     assert error.startswith(f"no such folder {tmp_path / 'gone'} ")
     assert f"looked for {tmp_path / 'walk.bvh'}" not in error
+
+
+def test_a_video_cut_short_is_not_kept(tmp_path, monkeypatch):
+    """The video is rendered beside the folder and moved in only when whole: one
+    without its index (a disk that filled while Blender wrote it) stops the batch."""
+
+    def cut_short(stage, video, strip, captions, legend, title, folder, fps):
+        (folder / "comparison.mp4").write_bytes(b"\x00\x00\x00\x18ftypisom and then nothing")
+        (folder / "strip.png").write_bytes(b"a strip")
+        return folder / "comparison.mp4", folder / "strip.png"
+
+    monkeypatch.setattr(render, "render_comparison", cut_short)
+    out = tmp_path / "out"
+    take = walk_bvh(tmp_path / "walk.bvh")
+    assert batch.main([str(take), "--out", str(out), "--model", "zero-velocity", "--horizon",
+                       "0.2"]) == 2  # fmt: skip
+    row = _summary(out)[0]
+    assert row["error"].startswith(f"cannot write the comparison video in {out / 'walk'}: ")
+    assert sorted(p.name for p in (out / "walk").iterdir()) == [
+        records.INCOMPLETE, "errors.json", "errors.png", "errors.svg", records.RECORD,
+        "result.blend",
+    ]  # fmt: skip
