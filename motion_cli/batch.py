@@ -842,7 +842,8 @@ def _scheduled(paths, names, args) -> list[dict]:
 
 def main(argv: list[str] | None = None) -> int:
     """Exit status: 0 all done, 1 some input failed, 2 a usage error or an output that
-    cannot be written, 130 on Ctrl-C (the summary then lists what finished)."""
+    cannot be written, 130 on Ctrl-C (the summary then lists what finished). With
+    ``--only``, 0 once every input has its record, failed or not."""
     args = _arguments(argv)
     names = output_names(args.inputs)
     try:
@@ -860,7 +861,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"error: {error}", file=sys.stderr)
                 return 2
             report_progress(len(rows), len(names[args.only]), rows[-1])
-        return 1 if any(row["status"] != "ok" for row in rows) else 0
+        return 0  # a failed input is in its record; a farm must not rerun or stop on it
     try:
         with records.locked(args.out):
             if args.merge:

@@ -26,7 +26,9 @@ def test_tasks_then_the_merge_give_the_serial_batch_results(tmp_path, capsys):
               str(tmp_path / "missing.bvh")]  # fmt: skip
     serial, tasks = tmp_path / "serial", tmp_path / "tasks"
     assert batch.main([*inputs, "--out", str(serial), *OPTIONS]) == 1
-    assert batch.main([*inputs, "--out", str(tasks), *OPTIONS, "--only", "2-3"]) == 1
+    # A task whose input failed has done its work (the failure is in the record): a
+    # farm must neither run it again nor hold the merge back.
+    assert batch.main([*inputs, "--out", str(tasks), *OPTIONS, "--only", "2-3"]) == 0
     assert not (tasks / "summary.json").exists()  # a task writes records, not the summary
     assert batch.main([*inputs, "--out", str(tasks), *OPTIONS, "--merge"]) == 1
     assert _rows(tasks)[0]["error"].startswith("no record in")  # input 1 has not run yet
