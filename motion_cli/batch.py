@@ -69,7 +69,7 @@ import numpy as np  # noqa: E402
 from blender_addon import ghost, mapping, session  # noqa: E402
 from blender_addon.rig import scene_fps  # noqa: E402
 from motion_cli import plot, raster, records, render  # noqa: E402
-from motion_cli.records import OutputError  # noqa: E402
+from motion_cli.records import OutputError, StoppedBatch  # noqa: E402
 from motion_core.continuation import (  # noqa: E402
     CYCLE_HISTORY_SECONDS,
     MAX_VARIATIONS,
@@ -747,14 +747,14 @@ def _stop_if_asked() -> None:
 
 
 @contextlib.contextmanager
-def _noticing_ctrl_c(at_once: bool) -> Iterator[None]:
+def _noticing_ctrl_c() -> Iterator[None]:
     """Ctrl-C stops the batch at the end of the step under way (loading, continuing,
-    saving, rendering), a second one at once: a KeyboardInterrupt inside one of
-    Blender's operators comes out as the operator's error, with Blender's traceback.
-    ``at_once``: no step to wait for (Blender runs elsewhere)."""
+    saving, rendering; on a cluster, within a moment), a second one at once: a
+    KeyboardInterrupt inside one of Blender's operators, or inside Dask's client,
+    comes out as their error, with their traceback."""
 
     def interrupt(signum, frame):
-        if at_once or _ctrl_c.is_set():
+        if _ctrl_c.is_set():
             raise KeyboardInterrupt
         _ctrl_c.set()
         print("stopping after this step (Ctrl-C again: at once)", file=sys.stderr, flush=True)
@@ -823,21 +823,13 @@ def run_serially(paths: list[Path], names: list[str], args: argparse.Namespace) 
     return rows
 
 
-class StoppedBatch(Exception):
-    """The batch stopped early (Ctrl-C, an output it cannot write): what it has so far."""
-
-    def __init__(self, rows: list[dict], cause: BaseException):
-        super().__init__(str(cause))
-        self.rows, self.cause = rows, cause
-
-
 def _scheduled(paths, names, args) -> list[dict]:
     """Where the inputs run: here one after another, or as tasks of a Dask cluster."""
     if args.workers is None and args.scheduler is None:
         return run_serially(paths, names, args)
     from motion_cli.farm import dask_batch
 
-    return dask_batch.run_on_cluster(paths, names, args, report_progress)
+    return dask_batch.run_on_cluster(paths, names, args, report_progress, _ctrl_c.is_set)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -868,7 +860,7 @@ def main(argv: list[str] | None = None) -> int:
                 rows = records.merge(args.out, args.inputs, names)
             else:
                 try:
-                    with _noticing_ctrl_c(at_once=args.workers or args.scheduler):
+                    with _noticing_ctrl_c():
                         rows = _scheduled(args.inputs, names, args)
                 except StoppedBatch as stopped:
                     return _stopped(args.out, stopped)

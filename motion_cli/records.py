@@ -138,6 +138,15 @@ def merge(out: Path, paths: list[Path], names: list[str]) -> list[dict]:
     return rows
 
 
+class StoppedBatch(Exception):
+    """The batch stopped early (Ctrl-C, an output it cannot write): the rows so far, the
+    inputs not finished among them, saying so."""
+
+    def __init__(self, rows: list[dict], cause: BaseException):
+        super().__init__(str(cause))
+        self.rows, self.cause = rows, cause
+
+
 class BusyError(RuntimeError):
     """Another batch holds the output folder's lock."""
 

@@ -3,6 +3,9 @@ worker killed mid-run loses no input and duplicates none."""
 
 import json
 import os
+import signal
+import subprocess
+import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -128,3 +131,28 @@ def test_a_worker_process_killed_mid_run_loses_no_input_and_duplicates_none(seri
         rows = dask_batch.run_on_cluster(inputs, names, args, progress)
     assert len(killed) == 2  # the worker and its Blender process
     _check_the_run(inputs, names, rows, out, serial, killed, progress)
+
+
+def test_ctrl_c_on_a_cluster_writes_the_summary_of_what_finished(serial_run, tmp_path):
+    inputs, serial = serial_run
+    many = [*inputs, *[walk_bvh(tmp_path / f"more{i}.bvh", 30.0) for i in range(6)]]
+    out = tmp_path / "cluster"
+    running = subprocess.Popen(
+        [sys.executable, "-m", "motion_cli.batch", *map(str, many), "--out", str(out),
+         *OPTIONS, "--workers", "2"],
+        cwd=Path(__file__).resolve().parents[1], text=True, stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, env={**os.environ, "OMP_NUM_THREADS": "1"},
+    )  # fmt: skip
+    for line in running.stdout:
+        if "mean error" in line:
+            break
+    blenders = psutil.Process(running.pid).children(recursive=True)
+    running.send_signal(signal.SIGINT)
+    assert running.wait(timeout=120) == 130
+    assert "Traceback" not in running.stderr.read()
+    rows = json.loads((out / "summary.json").read_text())["inputs"]
+    assert [row["input"] for row in rows] == [str(p) for p in many]
+    done = [row for row in rows if row["status"] == "ok"]
+    assert done and len(done) < len(many)
+    assert all("interrupted" in row["error"] for row in rows if row["status"] != "ok")
+    assert not psutil.wait_procs(blenders, timeout=10)[1]  # no Blender left running

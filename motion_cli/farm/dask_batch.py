@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import queue
+import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -28,6 +29,7 @@ from motion_cli.farm.blender_worker import BlenderDied, BlenderProcess
 # An input whose Blender dies runs again in a fresh one this many times (then it
 # fails, saying so): a take that crashes Blender every time must not go on forever.
 RETRIES = 2
+POLL_SECONDS = 0.1  # how often the client looks for finished inputs and for Ctrl-C
 
 _idle_blenders: queue.SimpleQueue[BlenderProcess] = queue.SimpleQueue()  # this process's
 
@@ -81,14 +83,14 @@ def run_on_cluster(
     names: list[str],
     args: argparse.Namespace,
     progress: Callable[[int, int, dict], None],
+    stop_requested: Callable[[], bool] = lambda: False,
 ) -> list[dict]:
     """Run every input as a task; ``progress(done, total, record)`` as each finishes;
-    -> the records in input order. Raises ``StoppedBatch`` (with the rows so far) on
-    Ctrl-C or an output a worker cannot write, after cancelling what is left."""
+    -> the records in input order. Raises :class:`~motion_cli.records.StoppedBatch`
+    (with the rows so far) when ``stop_requested()`` (Ctrl-C), on KeyboardInterrupt or
+    on an output a worker cannot write, after cancelling what is left."""
     from dask.distributed import Client, as_completed
     from distributed.scheduler import KilledWorker
-
-    from motion_cli.batch import StoppedBatch
 
     rows: list[dict | None] = [None] * len(paths)
     local = args.workers is not None
@@ -106,26 +108,38 @@ def run_on_cluster(
                           retries=RETRIES): i  # fmt: skip
             for i, (path, name) in enumerate(zip(paths, names, strict=True))
         }
+        pending, done = as_completed(futures), 0
         try:
-            for done, future in enumerate(as_completed(futures), start=1):
-                i = futures[future]
-                try:
-                    rows[i] = future.result()
-                except (BlenderDied, KilledWorker) as error:
-                    rows[i] = records.missing_row(
-                        paths[i], names[i], "Blender or its worker died each time it ran it "
-                        f"({str(error).splitlines()[0]}); run it alone to see why",
-                    )
-                progress(done, len(paths), rows[i])
+            while done < len(paths):
+                if stop_requested():
+                    raise KeyboardInterrupt
+                # Polled, not waited on: a Ctrl-C must not land inside Dask's client.
+                for future in pending.next_batch(block=False):
+                    i, done = futures[future], done + 1
+                    rows[i] = _record(future, paths[i], names[i], KilledWorker)
+                    progress(done, len(paths), rows[i])
+                time.sleep(POLL_SECONDS)
         except (KeyboardInterrupt, records.OutputError) as error:
             client.cancel(list(futures))
             interrupted = isinstance(error, KeyboardInterrupt)
             reason = "interrupted (Ctrl-C) before it finished" if interrupted else (
                 f"not finished: the batch stopped ({error})"
             )
-            raise StoppedBatch(
+            raise records.StoppedBatch(
                 [row or records.missing_row(p, n, reason)
                  for row, p, n in zip(rows, paths, names, strict=True)],
                 error,
             ) from None
     return rows
+
+
+def _record(future, path: Path, name: str, killed_worker: type) -> dict:
+    """A finished task's record; where Blender or its worker died each time, a failed
+    row saying so."""
+    try:
+        return future.result()
+    except (BlenderDied, killed_worker) as error:
+        return records.missing_row(
+            path, name, "Blender or its worker died each time it ran it "
+            f"({str(error).splitlines()[0]}); run it alone to see why",
+        )
