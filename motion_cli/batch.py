@@ -70,7 +70,7 @@ import numpy as np  # noqa: E402
 from blender_addon import ghost, mapping, session  # noqa: E402
 from blender_addon.rig import scene_fps  # noqa: E402
 from motion_cli import plot, raster, records, render, world  # noqa: E402
-from motion_cli.records import OutputError  # noqa: E402
+from motion_cli.records import OutputError, StoppedBatch  # noqa: E402
 from motion_core.continuation import (  # noqa: E402
     MAX_VARIATIONS,
     ContinuationError,
@@ -658,10 +658,20 @@ def render_comparison(obj, scene, args, errors: dict, title: str, out: Path) -> 
         scene, obj, shadow, np.union1d(video, strip), cut, args.engine, args.size
     )
     legend = render.legend_entries(errors["model"], shadow is not None)
-    render.render_comparison(
-        stage, video, strip, lambda frame: captions(errors, fps, frame), legend, title, out,
-        fps / step,
-    )
+    # Rendered beside the folder's files and moved in once whole.
+    with tempfile.TemporaryDirectory(prefix=".render-", dir=out) as folder:
+        try:
+            video_path, strip_path = render.render_comparison(
+                stage, video, strip, lambda frame: captions(errors, fps, frame), legend, title,
+                Path(folder), fps / step,
+            )
+            if b"moov" not in video_path.read_bytes():  # MP4's index, written last
+                raise OSError(None, "the video is cut short (it has no index)")
+            for rendered in (video_path, strip_path):
+                os.replace(rendered, out / rendered.name)
+        except OSError as error:
+            raise OutputError(error.errno, f"cannot write the comparison video in {out}: "
+                              f"{error.strerror or error}") from error
 
 
 def _save_png(image: np.ndarray, path: Path) -> None:
@@ -748,14 +758,14 @@ def _stop_if_asked() -> None:
 
 
 @contextlib.contextmanager
-def _noticing_ctrl_c(at_once: bool) -> Iterator[None]:
+def _noticing_ctrl_c() -> Iterator[None]:
     """Ctrl-C stops the batch at the end of the step under way (loading, continuing,
-    saving, rendering), a second one at once: a KeyboardInterrupt inside one of
-    Blender's operators comes out as the operator's error, with Blender's traceback.
-    ``at_once``: no step to wait for (Blender runs elsewhere)."""
+    saving, rendering; on a cluster, within a moment), a second one at once: a
+    KeyboardInterrupt inside one of Blender's operators, or inside Dask's client,
+    comes out as their error, with their traceback."""
 
     def interrupt(signum, frame):
-        if at_once or _ctrl_c.is_set():
+        if _ctrl_c.is_set():
             raise KeyboardInterrupt
         _ctrl_c.set()
         print("stopping after this step (Ctrl-C again: at once)", file=sys.stderr, flush=True)
@@ -824,26 +834,19 @@ def run_serially(paths: list[Path], names: list[str], args: argparse.Namespace) 
     return rows
 
 
-class StoppedBatch(Exception):
-    """The batch stopped early (Ctrl-C, an output it cannot write): what it has so far."""
-
-    def __init__(self, rows: list[dict], cause: BaseException):
-        super().__init__(str(cause))
-        self.rows, self.cause = rows, cause
-
-
 def _scheduled(paths, names, args) -> list[dict]:
     """Where the inputs run: here one after another, or as tasks of a Dask cluster."""
     if args.workers is None and args.scheduler is None:
         return run_serially(paths, names, args)
     from motion_cli.farm import dask_batch
 
-    return dask_batch.run_on_cluster(paths, names, args, report_progress)
+    return dask_batch.run_on_cluster(paths, names, args, report_progress, _ctrl_c.is_set)
 
 
 def main(argv: list[str] | None = None) -> int:
     """Exit status: 0 all done, 1 some input failed, 2 a usage error or an output that
-    cannot be written, 130 on Ctrl-C (the summary then lists what finished)."""
+    cannot be written, 130 on Ctrl-C (the summary then lists what finished). With
+    ``--only``, 0 once every input has its record, failed or not."""
     args = _arguments(argv)
     names = output_names(args.inputs)
     try:
@@ -861,14 +864,14 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"error: {error}", file=sys.stderr)
                 return 2
             report_progress(len(rows), len(names[args.only]), rows[-1])
-        return 1 if any(row["status"] != "ok" for row in rows) else 0
+        return 0  # a failed input is in its record; a farm must not rerun or stop on it
     try:
         with records.locked(args.out):
             if args.merge:
                 rows = records.merge(args.out, args.inputs, names)
             else:
                 try:
-                    with _noticing_ctrl_c(at_once=args.workers or args.scheduler):
+                    with _noticing_ctrl_c():
                         rows = _scheduled(args.inputs, names, args)
                 except StoppedBatch as stopped:
                     return _stopped(args.out, stopped)
