@@ -34,7 +34,7 @@ import bpy
 import numpy as np
 
 from motion_core import humanoid
-from motion_core.humanoid import REQUIRED_JOINTS, JointMapping, NotHumanoidError, RigBones
+from motion_core.humanoid import NAMES, REQUIRED_JOINTS, JointMapping, NotHumanoidError, RigBones
 from motion_core.skeleton import Skeleton, get_skeleton
 
 PROPERTY = "motion_mapping"
@@ -124,6 +124,27 @@ PRESETS: dict[str, dict[str, dict[str, str | None]]] = {
 }
 
 # ---- detection ---------------------------------------------------------------------
+RIGIFY_HELPER_PREFIXES = ("DEF-", "ORG-", "MCH-")  # bones Rigify generates for its machinery
+
+
+def is_rigify(armature: bpy.types.Armature) -> bool:
+    """Whether ``armature`` is a rig Rigify generated: its ``rig_id`` and its deform,
+    original and mechanism bones."""
+    if "rig_id" not in armature:
+        return False
+    prefixes = {bone.name[:4] for bone in armature.bones}
+    return all(prefix in prefixes for prefix in RIGIFY_HELPER_PREFIXES)
+
+
+def _rigify_mapping(armature: bpy.types.Armature, skeleton: str) -> JointMapping:
+    """A Rigify rig's deform bones, named by its generator (the ``rigify`` preset): the
+    bones the mesh follows, whatever drives them."""
+    joints = preset_mapping([bone.name for bone in armature.bones], skeleton, "rigify")
+    note = ("a Rigify rig: its deform (DEF-) bones are read and the continuation is keyed on "
+            "the controls that drive them")
+    return JointMapping(skeleton, joints, dict.fromkeys(joints, NAMES), (note,))
+
+
 def _owner(armature: bpy.types.Armature) -> bpy.types.Object | None:
     """The one object that uses ``armature``, if exactly one does."""
     users = [obj for obj in bpy.data.objects if obj.data == armature]
@@ -230,7 +251,10 @@ def detect_humanoid(armature: bpy.types.Armature) -> humanoid.Humanoid:
 
 def detect_mapping(armature: bpy.types.Armature, skeleton: str) -> JointMapping:
     """The detected mapping of ``armature`` for ``skeleton``, each joint with its level
-    (nothing is stored); raises :class:`MappingError` for a rig that is not a humanoid."""
+    (nothing is stored); raises :class:`MappingError` for a rig that is not a humanoid.
+    A Rigify rig maps its deform bones (the structure of its controls is no skeleton)."""
+    if is_rigify(armature):
+        return _rigify_mapping(armature, skeleton)
     return detect_humanoid(armature).joints(skeleton)
 
 
@@ -246,12 +270,11 @@ def skeleton_for(armature: bpy.types.Armature, preferred: str) -> str:
             stored[name] = len(joints)
     if stored:
         return max(stored, key=stored.get)
-    found = detect_humanoid(armature)
-    if not missing_required(found.joints(preferred).joints, preferred):
+    if not missing_required(detect_mapping(armature, preferred).joints, preferred):
         return preferred
 
     def coverage(name):
-        joints = found.joints(name).joints
+        joints = detect_mapping(armature, name).joints
         return len(joints) / get_skeleton(name).num_joints, len(joints)
 
     return max(sorted(PRESETS), key=coverage)

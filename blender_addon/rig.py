@@ -44,7 +44,8 @@ from motion_core.retarget import CanonicalMotion, RigBinding
 from motion_core.skeleton import Skeleton
 from motion_core.timing import ModelClock
 
-from . import actions
+from . import actions, control_rig
+from .control_rig import ControlPlan
 from .mapping import mapping_for, validate_mapping
 
 _ROTATION_PATHS = {"QUATERNION": "rotation_quaternion", "AXIS_ANGLE": "rotation_axis_angle"}
@@ -221,9 +222,11 @@ def write_motion(
     rate_hz: float,
     action_name: str | None = None,
     scene: bpy.types.Scene | None = None,
+    controls: ControlPlan | None = None,
 ) -> bpy.types.Action:
     """Key canonical ``motion`` (rows at ``rate_hz``, ``motion[0]`` at ``cut_frame``) into
-    a new action.
+    a new action; on a control rig, onto ``controls``
+    (:func:`blender_addon.control_rig.write_controls`).
 
     Returns the action, not assigned (:func:`blender_addon.actions.assign`). Keys sit at
     every whole frame from the cut to the time of the last row.
@@ -234,6 +237,10 @@ def write_motion(
     if not (np.all(np.isfinite(motion.expmaps)) and np.all(np.isfinite(motion.root_positions))):
         raise ValueError("the motion to key holds NaN or infinite values; nothing was written")
     scene = scene or bpy.context.scene
+    name = action_name or f"{obj.name} continuation"
+    if controls is not None:
+        return control_rig.write_controls(obj, controls, binding, motion, cut_frame, rate_hz,
+                                          name, scene)
     clock = ModelClock(rate_hz, scene_fps(scene))
     frames = clock.key_frames(cut_frame, len(motion) - 1)
     sampled = retarget.resample_motion(
@@ -272,7 +279,7 @@ def write_motion(
             channels.extend(
                 (f"{path}.{prop}", i, name, values[:, i]) for i in range(values.shape[1])
             )
-    action = bpy.data.actions.new(action_name or f"{obj.name} continuation")
+    action = bpy.data.actions.new(name)
     key_channels(action, obj, frames, channels)
     return action
 

@@ -41,7 +41,7 @@ from motion_core.retarget import CanonicalMotion, RigBinding
 from motion_core.skeleton import get_skeleton
 from motion_core.timing import ModelClock
 
-from . import actions, ghost, mapping, preferences, rig
+from . import actions, control_rig, ghost, mapping, preferences, rig
 
 RESULT = "motion_continuation"  # custom property on the armature object
 SUFFIX = ".continued"
@@ -117,6 +117,7 @@ class Plan:
     horizon: int  # rows after the cut
     end_frame: float  # the take's last key
     warnings: list[str]
+    controls: control_rig.ControlPlan | None = None  # a control rig's keyed controls
 
 
 def prepare(
@@ -164,6 +165,7 @@ def prepare(
         with playing(obj, source):
             scene.frame_set(cut)
             binding = rig.bind(obj, get_skeleton(skeleton_name))
+            controls = control_rig.plan_controls(obj, binding, source)
     except (mapping.MappingError, ValueError) as error:
         raise ContinuationError(str(error)) from None
     finally:
@@ -180,8 +182,9 @@ def prepare(
             f"{obj.name}'s pose has NaN or infinite values before the cut: fix those keys"
         )
     horizon = clock.rows_in(settings.horizon_seconds)
+    warnings.extend(controls.notes if controls else ())
     return Plan(obj, scene, source, settings, predictor, binding, clock, history, horizon,
-                end_frame, warnings)
+                end_frame, warnings, controls)
 
 
 def predict_steps(plan: Plan):
@@ -225,7 +228,8 @@ def _key_variation(plan: Plan, continuation: Continuation, made: list) -> bpy.ty
     obj, source, cut = plan.obj, plan.source, plan.settings.cut_frame
     with playing(obj, source):  # the pose at the cut is the take's
         keyed = rig.write_motion(obj, plan.binding, continuation.motion, cut,
-                                 plan.clock.rate_hz, f"{source.name}{SUFFIX}.keys", plan.scene)
+                                 plan.clock.rate_hz, f"{source.name}{SUFFIX}.keys", plan.scene,
+                                 plan.controls)
     made.append(keyed)
     continued = source.copy()
     made.append(continued)
