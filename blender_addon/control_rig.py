@@ -285,14 +285,53 @@ def _stays(obj, carrier: int, bone: int) -> bool:
     return bool(np.linalg.norm(after - before) < 1e-3 * NUDGE * obj.data.bones[carrier].length)
 
 
+def _active_constraints(pose_bone) -> list:
+    return [c for c in pose_bone.constraints if c.enabled and c.influence > 0]
+
+
+def refuse_constraint_driven(obj, binding: RigBinding) -> None:
+    """Raise :class:`ControlRigError` naming the mapped bones (of a rig Rigify did not make)
+    whose constraints override keys on them at the pose now: each such bone is turned a
+    little and must turn as its keys say."""
+    names = [pb.name for pb in obj.pose.bones]
+    suspects = [(j, int(b)) for j, b in enumerate(binding.joint_bones)
+                if b >= 0 and _active_constraints(obj.pose.bones[int(b)])]
+    if not suspects:
+        return
+    nudge = Matrix.Rotation(NUDGE, 4, (0.6, 0.48, 0.64))
+    before = _evaluated(obj)
+    overridden = []
+    for j, b in suspects:
+        bone = obj.pose.bones[b]
+        held = bone.matrix_basis.copy()
+        bone.matrix_basis = held @ nudge
+        bpy.context.view_layer.update()
+        after = _unit(_evaluated(obj)[b])
+        bone.matrix_basis = held
+        expected = _unit(before[b] @ np.array(nudge))  # what the keys alone would give
+        if np.abs(after[:3, :3] - expected[:3, :3]).max() > RIGID * NUDGE:
+            constraints = ", ".join(f"{c.name} ({c.type.replace('_', ' ').title()}, influence "
+                                    f"{c.influence:g})" for c in _active_constraints(bone))
+            overridden.append(f"{names[b]} ({binding.skeleton.joint_names[j]}) by {constraints}")
+    bpy.context.view_layer.update()
+    if overridden:
+        raise ControlRigError(
+            "the pose of mapped bones is set by their constraints, so keys written on them "
+            f"would not show as predicted: {'; '.join(overridden)}. Turn those constraints "
+            "off (or their influence to 0) while continuing, or map those joints to the "
+            "bones that drive them (Bone Mapping)")
+
+
 def plan_controls(
     obj, binding: RigBinding, action: bpy.types.Action, switch_ik: bool = False
 ) -> ControlPlan | None:
-    """The controls to key on a Rigify rig (None for another rig), with ``action`` playing
-    at the cut; ``switch_ik``: limbs in IK go on in FK, else their IK controls are placed
-    (the default: as close, and the animator's IK/FK setup stays as it was).
+    """The controls to key on a Rigify rig (None for another rig, after
+    :func:`refuse_constraint_driven`), with ``action`` playing at the cut;
+    ``switch_ik``: limbs in IK go on in FK, else their IK controls are placed (the
+    default: as close, and the animator's IK/FK setup stays as it was).
     Raises :class:`ControlRigError` where the root's bone follows no control."""
     if not is_rigify(obj.data):
+        refuse_constraint_driven(obj, binding)
         return None
     names = [pb.name for pb in obj.pose.bones]
     mapped = binding.joint_bones[binding.joint_bones >= 0]

@@ -162,7 +162,9 @@ def test_the_ghost_copies_constraints_drivers_properties_and_inherit_flags(scene
                {"t": f'{head}["tilt"]', "g": f'{head}["gain"]'})
     curves = actions.fcurves_of(obj.animation_data.action, obj)
     frames = (1, 60, 90, 120)
-    key(curves, '["ik_fk"]', 0, frames, (0.0, 0.2, 1.0, 0.6))
+    # The IK is off at the cut (a mapped bone its constraint sets there is refused) and
+    # reaches after it, where only the ghost plays the take.
+    key(curves, '["ik_fk"]', 0, (1, CUT, 90, 120), (0.0, 0.0, 1.0, 0.6))
     key(curves, 'pose.bones["Head"]["tilt"]', 0, frames, (0.0, 0.3, -0.4, 0.2))
     for axis, travel in enumerate((0.1, -0.25, 0.3)):
         travels = (0.0, travel, -travel, 0.5 * travel)
