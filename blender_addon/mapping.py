@@ -8,7 +8,9 @@ A mapping is a dict ``{canonical joint name: bone name}`` for one skeleton
 tails in armature space, and the orientation of the object that uses the
 armature) into :mod:`motion_core.humanoid`, which maps any humanoid rig from
 its names and its structure together and says, per joint, how sure it is:
-``names+structure``, ``structure``, ``names`` or ``guess``.
+``names+structure``, ``structure``, ``names`` or ``guess``. A rig Rigify generated
+(:func:`is_rigify`) maps its deform (``DEF-``) bones by the ``rigify`` preset:
+its controls hang from mechanism bones, so its hierarchy is no skeleton.
 
 The mapping lives on the armature data-block as custom properties, saved with
 the file: ``armature["motion_mapping"][skeleton] = {joint: bone}`` and, beside

@@ -25,7 +25,9 @@ arrays and back:
   change gets one key. Keys are linear: the motion is sampled at every frame.
   The object is assumed to stand still after the cut (its world matrix at the
   cut is used), and bones to inherit rotation and scale (Blender's default);
-  constraints on mapped bones still act on top of the written keys.
+  constraints on mapped bones still act on top of the written keys. On a control
+  rig the keys go onto its controls instead (``controls``,
+  :mod:`blender_addon.control_rig`).
 * :func:`key_channels` writes keys in bulk (``foreach_set``) through
   :mod:`blender_addon.actions`, the one place that knows Blender 4.2's
   ``Action.fcurves`` from 4.4+/5.0's slotted, layered actions.
