@@ -13,9 +13,12 @@ bones would be overridden. So:
   the fewest other mapped bones; a control wanted by two joints goes to the deeper.
   A limb in IK keeps its IK: its IK control is placed where the predicted foot (or
   hand) is and the knee goes where the IK puts it, its pole (or the chain's swing)
-  held. Switching such a limb to FK (``switch_ik``; its ``IK_FK`` property keyed)
-  measured as close on the tests' walk, but a switch the take does not key keeps,
-  once keyed, the value the result left on it wherever the take plays.
+  held. Switching such a limb to FK instead (``switch_ik``: its ``IK_FK`` property
+  and FK controls keyed) follows the prediction more closely on the tests' walk
+  (1.5 against 2.6 mm from the plain rig's, feet sliding as there, not 1.6 times
+  as much), but it keys channels the take does not key, and Blender leaves on those
+  the values the result gave them wherever the take plays again (its ghost,
+  Discard, the next Continue's history).
 * :func:`write_controls` keys the continuation on those controls only: frame by
   frame each control is turned (the root's control also moved) until the evaluated
   mapped bones take the predicted world pose, a few evaluations a frame. Every other
@@ -328,7 +331,7 @@ def plan_controls(
     """The controls to key on a Rigify rig (None for another rig, after
     :func:`refuse_constraint_driven`), with ``action`` playing at the cut;
     ``switch_ik``: limbs in IK go on in FK, else their IK controls are placed (the
-    default: as close, and the animator's IK/FK setup stays as it was).
+    default: nothing the take does not key is keyed; see the module doc).
     Raises :class:`ControlRigError` where the root's bone follows no control."""
     if not is_rigify(obj.data):
         refuse_constraint_driven(obj, binding)

@@ -19,6 +19,7 @@ from blender_addon import actions, control_rig, mapping, rig, session  # noqa: E
 from blender_addon.ghost import ghost_of  # noqa: E402
 from motion_core.continuation import ContinuationSettings  # noqa: E402
 from motion_core.kinematics import forward_kinematics  # noqa: E402
+from motion_core.periodicity import foot_sliding  # noqa: E402
 from motion_core.root_motion import rows_to_absolute  # noqa: E402
 from motion_core.sample_takes import walk_cycle  # noqa: E402
 from motion_core.skeleton import H36M  # noqa: E402
@@ -138,6 +139,13 @@ def test_continue_keys_only_controls_and_follows_the_plain_rig(rigify_walk, scen
     apart = np.linalg.norm(positions(continued) - positions(expected), axis=-1)
     print(f"Rigify vs plain after the cut: mean {apart.mean():.1f} mm, max {apart.max():.1f}")
     assert apart.mean() < PARITY_MM
+    feet = [H36M.index("LeftFoot"), H36M.index("RightFoot")]
+    sliding = [foot_sliding(positions(m), feet, FPS).mean() for m in (continued, expected)]
+    print(f"feet sliding: Rigify {sliding[0]:.1f} mm/s, plain {sliding[1]:.1f}")
+    # FK legs slide as the plain rig's do; IK legs keep their pole, so the knee swings
+    # where the IK puts it and the ankle read through the canonical skeleton slides more
+    # (measured 1071 against 657 mm/s; switched to FK instead, 657 against 657).
+    assert sliding[0] <= (1.7 if legs_ik else 1.1) * sliding[1] + 5.0
 
 
 def test_the_ghost_plays_the_take_and_apply_and_discard_work(rigify_walk, scene):
