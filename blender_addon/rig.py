@@ -25,7 +25,9 @@ arrays and back:
   change gets one key. Keys are linear: the motion is sampled at every frame.
   The object is assumed to stand still after the cut (its world matrix at the
   cut is used), and bones to inherit rotation and scale (Blender's default);
-  constraints on mapped bones still act on top of the written keys.
+  constraints on mapped bones still act on top of the written keys. On a control
+  rig the keys go onto its controls instead (``controls``,
+  :mod:`blender_addon.control_rig`).
 * :func:`key_channels` writes keys in bulk (``foreach_set``) through
   :mod:`blender_addon.actions`, the one place that knows Blender 4.2's
   ``Action.fcurves`` from 4.4+/5.0's slotted, layered actions.
@@ -45,7 +47,8 @@ from motion_core.retarget import RigBinding
 from motion_core.skeleton import Skeleton
 from motion_core.timing import ModelClock
 
-from . import actions
+from . import actions, control_rig
+from .control_rig import ControlPlan
 from .mapping import mapping_for, validate_mapping
 
 _ROTATION_PATHS = {"QUATERNION": "rotation_quaternion", "AXIS_ANGLE": "rotation_axis_angle"}
@@ -223,9 +226,11 @@ def write_motion(
     *,
     action_name: str | None = None,
     scene: bpy.types.Scene | None = None,
+    controls: ControlPlan | None = None,
 ) -> bpy.types.Action:
     """Key canonical ``motion`` (``motion[0]`` at ``cut_frame``, rows at its own rate) into
-    a new action.
+    a new action; on a control rig, onto ``controls``
+    (:func:`blender_addon.control_rig.write_controls`).
 
     Returns the action, not assigned (:func:`blender_addon.actions.assign`). Keys sit at
     every whole frame from the cut to the time of the last row.
@@ -236,6 +241,10 @@ def write_motion(
     if not (np.all(np.isfinite(motion.expmaps)) and np.all(np.isfinite(motion.root_positions))):
         raise ValueError("the motion to key holds NaN or infinite values; nothing was written")
     scene = scene or bpy.context.scene
+    name = action_name or f"{obj.name} continuation"
+    if controls is not None:
+        return control_rig.write_controls(obj, controls, binding, motion, cut_frame, name,
+                                          scene)
     clock = ModelClock(motion.rate_hz, scene_fps(scene))
     frames = clock.key_frames(cut_frame, len(motion) - 1)
     sampled = retarget.resample_motion(
@@ -274,7 +283,7 @@ def write_motion(
             channels.extend(
                 (f"{path}.{prop}", i, name, values[:, i]) for i in range(values.shape[1])
             )
-    action = bpy.data.actions.new(action_name or f"{obj.name} continuation")
+    action = bpy.data.actions.new(name)
     key_channels(action, obj, frames, channels)
     return action
 

@@ -42,7 +42,7 @@ from motion_core.skeleton import get_skeleton
 from motion_core.timing import ModelClock
 from motion_core.tuning import TUNING
 
-from . import actions, ghost, mapping, preferences, result_state, rig
+from . import actions, control_rig, ghost, mapping, preferences, result_state, rig
 from .result_state import ResultState, Variation
 
 RESULT = result_state.KEY  # the custom property that holds the result state
@@ -133,6 +133,7 @@ class Plan:
     horizon: int  # rows after the cut
     end_frame: float  # the take's last key
     warnings: list[str]
+    controls: control_rig.ControlPlan | None = None  # a control rig's keyed controls
 
 
 def prepare(
@@ -184,6 +185,7 @@ def prepare(
         with playing(obj, source):
             scene.frame_set(cut)
             binding = rig.bind(obj, get_skeleton(skeleton_name))
+            controls = control_rig.plan_controls(obj, binding, source)
     except (mapping.MappingError, ValueError) as error:
         raise ContinuationError(str(error)) from None
     finally:
@@ -200,8 +202,9 @@ def prepare(
             f"{obj.name}'s pose has NaN or infinite values before the cut: fix those keys"
         )
     horizon = clock.rows_in(settings.horizon_seconds)
+    warnings.extend(controls.notes if controls else ())
     return Plan(obj, scene, source, settings, predictor, binding, clock, history, horizon,
-                end_frame, warnings)
+                end_frame, warnings, controls)
 
 
 def predict_steps(plan: Plan):
@@ -315,7 +318,8 @@ def _key_variation(plan: Plan, continuation: Continuation, made: list) -> bpy.ty
     obj, source, cut = plan.obj, plan.source, plan.settings.cut_frame
     with playing(obj, source):  # the pose at the cut is the take's
         keyed = rig.write_motion(obj, plan.binding, continuation.motion, cut,
-                                 action_name=f"{source.name}{SUFFIX}.keys", scene=plan.scene)
+                                 action_name=f"{source.name}{SUFFIX}.keys", scene=plan.scene,
+                                 controls=plan.controls)
     made.append(keyed)
     continued = source.copy()
     made.append(continued)

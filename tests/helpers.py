@@ -8,8 +8,9 @@ The generated walking rig every Blender test continues is
 from pathlib import Path
 
 import bpy
+import numpy as np
 
-from blender_addon import actions
+from blender_addon import actions, rig
 from motion_core.root_motion import rows_to_absolute
 from motion_core.sample_takes import walk_cycle
 from motion_core.skeleton import H36M
@@ -46,3 +47,14 @@ def run_continue(scene, model="zero-velocity", horizon=1.0):
     settings = scene.motion_continuation
     settings.model, settings.horizon = model, horizon
     return bpy.ops.motion.continue_motion()
+
+
+def played_walk(seconds: float = 5.0):
+    """The procedural walk as a plain generated rig plays it: canonical motion read from
+    Blender's evaluated pose, one row a scene frame from frame 1 (the scene's fps)."""
+    plain = walking_rig(seconds, name="Walk source")
+    scene = bpy.context.scene
+    frames = np.arange(1, int(round(seconds * 25)) + 1)  # the walk's keys: 25 a second
+    motion = rig.read_motion(plain, rig.bind(plain, H36M), frames, rig.scene_fps(scene))
+    bpy.data.objects.remove(plain)
+    return motion
