@@ -90,8 +90,17 @@ def _check_the_run(inputs, names, rows, out, serial, killed, progress) -> None:
 
 
 def _blender_processes() -> list:
+    """The workers' live Blender processes (one that has just exited and not yet been
+    reaped, a zombie, is no longer a worker's)."""
     return [child for child in psutil.Process().children(recursive=True)
-            if "motion_cli.farm.blender_worker" in " ".join(child.cmdline())]  # fmt: skip
+            if "motion_cli.farm.blender_worker" in " ".join(_command_line(child))]
+
+
+def _command_line(process) -> list[str]:
+    try:
+        return process.cmdline()
+    except (psutil.ZombieProcess, psutil.NoSuchProcess):
+        return []
 
 
 def test_a_blender_killed_mid_input_loses_no_input_and_duplicates_none(serial_run, tmp_path):
