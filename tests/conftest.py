@@ -20,6 +20,18 @@ def data_root():
 
 
 @pytest.fixture
+def scene():
+    """A factory-fresh, empty Blender scene at 25 fps (bpy tests; the add-on not
+    registered)."""
+    import bpy
+
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    scene.render.fps, scene.render.fps_base = 25, 1.0
+    return scene
+
+
+@pytest.fixture
 def addon_scene():
     """A factory-fresh Blender scene at 25 fps with the add-on registered (bpy tests)."""
     import bpy

@@ -58,3 +58,15 @@ def played_walk(seconds: float = 5.0):
     motion = rig.read_motion(plain, rig.bind(plain, H36M), frames, rig.scene_fps(scene))
     bpy.data.objects.remove(plain)
     return motion
+
+
+def world_matrices(obj, names, frames) -> np.ndarray:
+    """Evaluated pose-bone matrices of ``names`` in world space at scene ``frames``.
+    -> (F, B, 4, 4)."""
+    out = []
+    for frame in frames:
+        bpy.context.scene.frame_set(int(frame))
+        evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
+        world = np.array(evaluated.matrix_world)
+        out.append([world @ np.array(evaluated.pose.bones[name].matrix) for name in names])
+    return np.array(out)

@@ -16,14 +16,6 @@ from sample_rigs.rigs import build_rig, key_take  # noqa: E402
 CUT = 76
 
 
-@pytest.fixture
-def scene():
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    scene = bpy.context.scene
-    scene.render.fps, scene.render.fps_base = 25, 1.0
-    return scene
-
-
 def walker():
     obj = build_rig("h36m", name="Walker")
     key_take(obj, rows_to_absolute(walk_cycle(H36M, 5.0), H36M), action_name="walk")

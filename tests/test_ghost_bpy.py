@@ -12,7 +12,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from helpers import snapshot  # noqa: E402
+from helpers import snapshot, world_matrices  # noqa: E402
 
 from blender_addon import actions, result_state, session  # noqa: E402
 from blender_addon.ghost import COLLECTION, GHOST_OF, ensure_ghost, ghost_of  # noqa: E402
@@ -31,14 +31,6 @@ LAYERED = bpy.app.version >= (4, 4, 0)  # slotted actions
 _ENUMS = bpy.types.Keyframe.bl_rna.properties
 
 
-@pytest.fixture
-def scene():
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    scene = bpy.context.scene
-    scene.render.fps, scene.render.fps_base = 25, 1.0
-    return scene
-
-
 def walker(rotation_mode="QUATERNION") -> bpy.types.Object:
     return walking_rig(5.0, rotation_mode=rotation_mode)
 
@@ -46,17 +38,6 @@ def walker(rotation_mode="QUATERNION") -> bpy.types.Object:
 def continue_take(obj, scene, model="zero-velocity"):
     settings = ContinuationSettings(model=model, cut_frame=CUT, horizon_seconds=1.0)
     return session.continue_armature(obj, scene, settings)
-
-
-def world_matrices(obj, names, frames) -> np.ndarray:
-    """Evaluated pose-bone matrices in world space at ``frames``. -> (F, B, 4, 4)."""
-    out = []
-    for frame in frames:
-        bpy.context.scene.frame_set(int(frame))
-        evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
-        world = np.array(evaluated.matrix_world)
-        out.append([world @ np.array(evaluated.pose.bones[name].matrix) for name in names])
-    return np.array(out)
 
 
 def assert_ghost_plays(obj, truth, names):

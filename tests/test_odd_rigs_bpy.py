@@ -20,14 +20,6 @@ CUT = 76
 TAKE = np.arange(1, 126)
 
 
-@pytest.fixture
-def scene():
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    scene = bpy.context.scene
-    scene.render.fps, scene.render.fps_base = 25, 1.0
-    return scene
-
-
 
 def key_motion(obj, motion, scene) -> None:
     """``motion`` keyed on any rig from frame 1, through the add-on's own writer."""

@@ -40,10 +40,8 @@ def takes(data_root):
 
 
 @pytest.fixture(autouse=True)
-def scene():
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    scene = bpy.context.scene
-    scene.render.fps, scene.render.fps_base = 25, 1.0
+def fresh_scene(scene):
+    """Every test here starts from the empty 25 fps scene (conftest's ``scene``)."""
     return scene
 
 

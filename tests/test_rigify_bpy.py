@@ -15,7 +15,7 @@ import pytest
 
 pytestmark = pytest.mark.bpy
 
-from helpers import played_walk  # noqa: E402
+from helpers import played_walk, world_matrices  # noqa: E402
 
 from blender_addon import actions, control_rig, mapping, rig, session  # noqa: E402
 from blender_addon.ghost import ghost_of  # noqa: E402
@@ -144,34 +144,25 @@ def test_continue_keys_only_controls_and_follows_the_plain_rig(rigify_walk, scen
 def test_the_ghost_plays_the_take_and_apply_and_discard_work(rigify_walk, scene):
     obj, take, _ = rigify_walk
     names = [b.name for b in obj.pose.bones if b.name.startswith("DEF-")]
-    truth = deform_world(obj, names, AFTER)
+    truth = world_matrices(obj, names, AFTER)
     result = continue_take(obj, scene)
     height = max(obj.dimensions)
-    ghost = deform_world(ghost_of(obj), names, AFTER)
+    ghost = world_matrices(ghost_of(obj), names, AFTER)
     deviation = np.linalg.norm(ghost[..., :3, 3] - truth[..., :3, 3], axis=-1).max() / height
     print(f"ghost deviation {1000 * deviation:.3f} per mille of the rig's height")
     assert deviation < 1e-3
-    assert np.abs(deform_world(obj, names, AFTER) - truth).max() > 1e-2
+    assert np.abs(world_matrices(obj, names, AFTER) - truth).max() > 1e-2
 
-    kept = deform_world(obj, names, AFTER)
+    kept = world_matrices(obj, names, AFTER)
     continued = result.action.name
     session.apply_continuation(obj)
     assert obj.animation_data.action == take and ghost_of(obj) is None
-    np.testing.assert_allclose(deform_world(obj, names, AFTER), kept, atol=1e-5)
+    np.testing.assert_allclose(world_matrices(obj, names, AFTER), kept, atol=1e-5)
     assert continued not in bpy.data.actions
 
     continue_take(obj, scene, "zero-velocity")
     session.discard_continuation(obj)
     assert obj.animation_data.action == take
-    np.testing.assert_allclose(deform_world(obj, names, AFTER), kept, atol=1e-5)
+    np.testing.assert_allclose(world_matrices(obj, names, AFTER), kept, atol=1e-5)
 
 
-def deform_world(obj, names, frames) -> np.ndarray:
-    """World matrices of ``names`` at ``frames``. -> (F, N, 4, 4)"""
-    out = []
-    for frame in frames:
-        bpy.context.scene.frame_set(int(frame))
-        evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
-        world = np.array(evaluated.matrix_world)
-        out.append([world @ np.array(evaluated.pose.bones[n].matrix) for n in names])
-    return np.array(out)
