@@ -737,6 +737,7 @@ def run_one(path: Path, name: str, args: argparse.Namespace) -> dict:
         "baseline_mean_error_mm": {label: _mean(v) for label, v in baseline_series},
         "warnings": measured.warnings,
         "variations": measured.variations,
+        "world": errors["world"],
         "seconds": round(time.perf_counter() - started, 2),
         "outputs": str(out),
     }

@@ -48,6 +48,46 @@ def _link(folder: str, name: str, text: str, out: Path) -> str:
     return f'<a href="{escape(path)}">{text}</a>' if (out / path).is_file() else ""
 
 
+# The world-space measures shown (motion_core.world_measures), as (label, the key's stem,
+# the columns it has, the unit's scale and format): rig heights are shown in % of them.
+_WORLD_ROWS = (
+    ("hips' ground travel in 1 s (% of rig height)", "travel_1s",
+     ("model", "truth", "velocity"), 100.0, "{:.0f}"),
+    ("travel error at 0.4 s (over the truth's travel)", "travel_error_400ms",
+     ("model", "still", "velocity"), 1.0, "{:.2f}"),
+    ("travel error at 1 s (over the truth's travel)", "travel_error_1s",
+     ("model", "still", "velocity"), 1.0, "{:.2f}"),
+    ("frames moving against the truth's heading (%)", "against_heading",
+     ("model", "truth", "velocity"), 100.0, "{:.0f}"),
+    ("hips' height error (% of rig height)", "height_error",
+     ("model", "still", "velocity"), 100.0, "{:.1f}"),
+    ("planted foot's speed (% of rig height a second)", "skate", ("model", "truth"), 100.0,
+     "{:.1f}"),
+    ("deepest foot below the floor (% of rig height)", "penetration", ("model",), 100.0,
+     "{:.1f}"),
+)
+_WORLD_COLUMNS = {"model": "result", "truth": "truth", "still": "holding still",
+                  "velocity": "hips' velocity continued"}
+
+
+def _world_table(world: dict | None) -> str:
+    """The world-space measures of one input as a table ("" where there are none)."""
+    if not world:
+        return ""
+    columns = list(_WORLD_COLUMNS)
+    head = "".join(f"<th>{escape(_WORLD_COLUMNS[c])}</th>" for c in columns)
+    body = []
+    for label, stem, present, scale, form in _WORLD_ROWS:
+        cells = []
+        for column in columns:
+            value = world.get(f"{column}_{stem}") if column in present else None
+            shown = "-" if value is None else form.format(scale * value)
+            cells.append(f"<td>{shown}</td>")
+        body.append(f"<tr><td>{escape(label)}</td>{''.join(cells)}</tr>")
+    return (f"<table><tr><th>in world space (Blender's evaluated pose)</th>{head}</tr>"
+            f"{''.join(body)}</table>")
+
+
 def _section(row: dict, out: Path) -> str:
     title = escape(Path(row["input"]).name)
     if row["status"] != "ok":
@@ -85,6 +125,7 @@ def _section(row: dict, out: Path) -> str:
         f"<p>{escape(row['input'])}: cut at frame {row['cut_frame']}, {row['seconds']} s</p>"
         f"{verdict}{''.join(pictures)}"
         f"<table><tr><th>model</th><th>mean error (mm)</th></tr>{table}</table>"
+        f"{_world_table(row.get('world'))}"
         + (f"<ul>{warnings}</ul>" if warnings else "")
         + f"<p>{links}</p></section>"
     )

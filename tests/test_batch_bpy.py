@@ -5,6 +5,7 @@ import json
 import subprocess
 import sys
 import zipfile
+from html import escape
 from pathlib import Path
 
 import numpy as np
@@ -71,6 +72,13 @@ def test_batch_runs_every_input_and_reports_failures(data_root, tmp_path):
         assert world["cut_frame"] == errors["cut_frame"] and world["frames"] == 10
         assert world["model_travel_error_400ms"] >= 0 and world["model_travel_error_1s"] is None
     assert "| cmu_walk.bvh | ok |" in (out / "summary.md").read_text()
+    # report.html shows each input's world-space figures, as errors.json has them.
+    page = (out / "report.html").read_text()
+    assert page.count("in world space (Blender's evaluated pose)") == 3
+    walker = json.loads((out / "walker" / "errors.json").read_text())["world"]
+    shown = f"<td>{walker['model_travel_error_400ms']:.2f}</td>"
+    label = escape("travel error at 0.4 s (over the truth's travel)")
+    assert f"<td>{label}</td>{shown}" in page
 
 
 def test_scripts_in_a_blend_never_run(tmp_path):
