@@ -259,6 +259,30 @@ class WindowSampler:
         self.rng.bit_generator.state = state
 
 
+class MixedSampler:
+    """Batches drawn from two window samplers in a fixed proportion: the first
+    ``round(batch * (1 - fraction))`` windows from ``main``, the rest from ``extra``."""
+
+    def __init__(self, main: WindowSampler, extra: WindowSampler, fraction: float):
+        self.main, self.extra, self.fraction = main, extra, fraction
+
+    def __len__(self) -> int:
+        return len(self.main) + len(self.extra)
+
+    def sample(self, batch_size: int) -> np.ndarray:
+        from_extra = int(round(batch_size * self.fraction))
+        return np.concatenate(
+            [self.main.sample(batch_size - from_extra), self.extra.sample(from_extra)]
+        )
+
+    def state(self) -> dict:
+        return {"main": self.main.state(), "extra": self.extra.state()}
+
+    def load_state(self, state: dict) -> None:
+        self.main.load_state(state["main"])
+        self.extra.load_state(state["extra"])
+
+
 def split_for_validation(
     sequence: np.ndarray, fraction: float = 0.1
 ) -> tuple[np.ndarray, np.ndarray]:

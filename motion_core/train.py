@@ -14,6 +14,16 @@ Validation error: the protocol's Euler error (``dgcn3d``: MPJPE in mm) over
 the 25 future frames of the held-out windows, averaged over frames; the best
 checkpoint is chosen on it alone.
 
+Presets with ``extra_sets`` (``cpu-mixed``) also train on the rows that
+``benchmarks/training_set.py`` builds (``--extra DIR``, default
+``training_data/``): every tenth take of a set (in name order) is held out whole
+for validation, with windows of the model's input + 25 frames; half of each batch
+(``extra_fraction``) is drawn from the extra sets. The checkpoint is then chosen on
+the mean over the sets of each one's error over zero-velocity's on it, and the
+curve keeps each set's error too. ``init: shipped`` starts from the shipped
+weights of the same model (``motion_core/weights/<kind>-<dataset>.npz``) and keeps
+their normalisation statistics.
+
 Run folder (default ``runs/<kind>-<dataset>-<preset>``): ``last.pt`` (resume
 from it with ``--resume``), ``best.pt``, ``curve.csv`` (step, wall seconds,
 mean training loss since the previous row, validation error). A checkpoint is a
@@ -50,20 +60,26 @@ CHECKPOINT_FORMAT = "motion_core.train/1"
 VALIDATION_OBSERVED = protocol.OBSERVED
 VALIDATION_FUTURE = protocol.PREDICTED
 VALIDATION_STRIDE = 5  # frames between candidate validation windows
+EXTRA_HELD_OUT_EVERY = 10  # every tenth take of an extra set validates, whole
 CURVE_FIELDS = ("step", "wall_seconds", "train_loss", "validation_error")
+DEFAULT_EXTRA_ROOT = Path(__file__).resolve().parents[1] / "training_data"
+SHIPPED_WEIGHTS = Path(__file__).resolve().parent / "weights"
 
 
 @dataclass
 class TrainingData:
-    sampler: datasets.WindowSampler  # model-space training windows
-    validation: np.ndarray  # (N, 75, W) held-out data-set rows
+    sampler: datasets.WindowSampler | datasets.MixedSampler  # model-space training windows
+    # name -> (N, observed + 25, W) held-out data-set rows; the data set's own first
+    validation: dict[str, np.ndarray]
     stats: datasets.NormalizationStats
     missing: list[datasets.Take]
 
 
-def validation_windows(parts: list[np.ndarray], count: int, seed: int) -> np.ndarray:
-    """A fixed draw of held-out windows. [(T, W)] -> (count or fewer, 75, W)."""
-    length = VALIDATION_OBSERVED + VALIDATION_FUTURE
+def validation_windows(
+    parts: list[np.ndarray], count: int, seed: int,
+    length: int = VALIDATION_OBSERVED + VALIDATION_FUTURE,
+) -> np.ndarray:
+    """A fixed draw of held-out windows. [(T, W)] -> (count or fewer, length, W)."""
     starts = datasets.window_starts([len(p) for p in parts], length, VALIDATION_STRIDE)
     if not len(starts):
         raise ValueError(f"no held-out segment is {length} frames long")
@@ -71,13 +87,39 @@ def validation_windows(parts: list[np.ndarray], count: int, seed: int) -> np.nda
     return np.stack([parts[s][t : t + length] for s, t in starts[np.sort(picks)]])
 
 
-def prepare_data(cfg: dict, data_root: Path) -> TrainingData:
-    dataset, kind = cfg["dataset"], cfg["kind"]
+def load_extra_set(extra_root: Path, name: str) -> dict[str, np.ndarray]:
+    """An extra training set's rows by take name (``benchmarks/training_set.py``)."""
+    path = extra_root / name / "rows.npz"
+    if not path.is_file():
+        raise datasets.MissingDataError(
+            f"no extra training set at {path}: build it with benchmarks/training_set.py"
+        )
+    with np.load(path, allow_pickle=False) as rows:
+        return {take: rows[take] for take in sorted(rows.files)}
+
+
+def shipped_start(cfg: dict) -> tuple[dict, datasets.NormalizationStats]:
+    """The shipped weights a fine-tuning run starts from -> (state dict, their stats)."""
+    from motion_core.export import config_from_weights, torch_model_from_weights
+    from motion_core.runtime.weights import load_weights
+
+    weights = load_weights(SHIPPED_WEIGHTS / f"{cfg['kind']}-{cfg['dataset']}.npz")
+    if config_from_weights(weights)["model"] != cfg["model"]:
+        raise ValueError(f"the shipped {weights.name} is another model than {cfg['preset']}'s")
+    stats = datasets.NormalizationStats(weights.mean, weights.std, weights.used_dims)
+    return torch_model_from_weights(weights).state_dict(), stats
+
+
+def prepare_data(cfg: dict, data_root: Path, extra_root: Path = DEFAULT_EXTRA_ROOT) -> TrainingData:
+    dataset, kind, train_cfg = cfg["dataset"], cfg["kind"], cfg["train"]
     skeleton = get_skeleton(dataset)
     loaded, missing = datasets.load_takes(datasets.expected_takes(dataset, "train"), data_root)
     if not loaded:
         raise datasets.MissingDataError(f"no {dataset} training file under {data_root}")
-    stats, _ = datasets.training_stats(dataset, data_root)
+    if train_cfg.get("init") == "shipped":
+        stats = shipped_start(cfg)[1]
+    else:
+        stats, _ = datasets.training_stats(dataset, data_root)
     if not np.array_equal(stats.used_dims, skeleton.used_dims):
         raise ValueError(
             f"the training data's used dimensions ({len(stats.used_dims)}) differ from the "
@@ -86,11 +128,26 @@ def prepare_data(cfg: dict, data_root: Path) -> TrainingData:
     splits = [datasets.split_for_validation(rows) for rows in loaded.values()]
     window = models.input_frames(cfg) + models.output_frames(cfg)
     train = [models.rows_to_vectors(kind, part, stats) for part, _ in splits if len(part) >= window]
-    sampler = datasets.WindowSampler(train, window, seed=cfg["train"]["seed"])
+    sampler = datasets.WindowSampler(train, window, seed=train_cfg["seed"])
     held_out = [part for _, part in splits]
-    validation = validation_windows(
-        held_out, cfg["train"]["validation_windows"], cfg["train"]["seed"]
-    )
+    validation = {dataset: validation_windows(
+        held_out, train_cfg["validation_windows"], train_cfg["seed"]
+    )}
+    extra_train = []
+    for name in train_cfg.get("extra_sets", ()):
+        takes = list(load_extra_set(extra_root, name).values())
+        held = set(range(0, len(takes), EXTRA_HELD_OUT_EVERY))
+        extra_train += [
+            models.rows_to_vectors(kind, rows, stats)
+            for i, rows in enumerate(takes) if i not in held and len(rows) >= window
+        ]
+        validation[name] = validation_windows(
+            [takes[i] for i in sorted(held)], train_cfg["validation_windows"], train_cfg["seed"],
+            length=models.input_frames(cfg) + VALIDATION_FUTURE,
+        )
+    if extra_train:
+        extra = datasets.WindowSampler(extra_train, window, seed=train_cfg["seed"] + 1)
+        sampler = datasets.MixedSampler(sampler, extra, train_cfg["extra_fraction"])
     return TrainingData(sampler, validation, stats, missing)
 
 
@@ -111,8 +168,9 @@ def validation_metric(kind: str) -> str:
 def validation_error(
     predictor: models.TorchPredictor, windows: np.ndarray, chunk: int = 64
 ) -> float:
-    """Mean over the future frames of the protocol error on held-out windows."""
-    observed, future = windows[:, :VALIDATION_OBSERVED], windows[:, VALIDATION_OBSERVED:]
+    """Mean over the last 25 frames of the protocol error on held-out windows, from
+    the frames before them."""
+    observed, future = windows[:, :-VALIDATION_FUTURE], windows[:, -VALIDATION_FUTURE:]
     skeleton = predictor.skeleton
     errors = []
     for lo in range(0, len(windows), chunk):
@@ -130,7 +188,7 @@ def validation_error(
 
 def zero_velocity_validation_error(kind: str, windows: np.ndarray) -> float:
     """The same error for repeating the last observed frame, for scale."""
-    observed, future = windows[:, :VALIDATION_OBSERVED], windows[:, VALIDATION_OBSERVED:]
+    observed, future = windows[:, :-VALIDATION_FUTURE], windows[:, -VALIDATION_FUTURE:]
     repeated = baselines.zero_velocity(observed, future.shape[1])
     if kind == "dgcn3d":
         skeleton = skeleton_for_width(windows.shape[-1])
@@ -178,6 +236,8 @@ class Trainer:
         self.train_cfg = cfg["train"]
         torch.manual_seed(self.train_cfg["seed"])
         self.model = models.build_model(cfg)
+        if self.train_cfg.get("init") == "shipped":
+            self.model.load_state_dict(shipped_start(cfg)[0])
         self.optimizer = torch.optim.Adam(
             self.model.parameters(),
             lr=self.train_cfg["lr"],
@@ -188,6 +248,23 @@ class Trainer:
         self.wall_seconds = 0.0
         self.best_validation = float("inf")
         self.best_step = -1
+        # a set's error over zero-velocity's is what the sets are compared by
+        self.zero_velocity = {
+            name: zero_velocity_validation_error(cfg["kind"], windows)
+            for name, windows in data.validation.items()
+        } if len(data.validation) > 1 else {}
+
+    @property
+    def curve_fields(self) -> tuple[str, ...]:
+        return CURVE_FIELDS + tuple(f"validation_{name}" for name in self.zero_velocity)
+
+    def validation_errors(self) -> tuple[float, list[float]]:
+        """(the selection score, each set's error when there are several)."""
+        errors = [validation_error(self.predictor, w) for w in self.data.validation.values()]
+        if not self.zero_velocity:
+            return errors[0], []
+        ratios = [e / z for e, z in zip(errors, self.zero_velocity.values(), strict=False)]
+        return float(np.mean(ratios)), errors
 
     # ---- checkpoints ---------------------------------------------------------
     def checkpoint(self) -> dict:
@@ -245,7 +322,7 @@ class Trainer:
         return loss.item()
 
     def validate_and_save(self, train_loss: float) -> float:
-        error = validation_error(self.predictor, self.data.validation)
+        error, per_set = self.validation_errors()
         if error < self.best_validation:
             self.best_validation, self.best_step = error, self.step
             self.save("best.pt")
@@ -255,9 +332,10 @@ class Trainer:
         with curve.open("a", newline="") as handle:
             writer = csv.writer(handle)
             if new:
-                writer.writerow(CURVE_FIELDS)
+                writer.writerow(self.curve_fields)
             writer.writerow(
                 [self.step, f"{self.wall_seconds:.1f}", f"{train_loss:.6g}", f"{error:.6g}"]
+                + [f"{e:.6g}" for e in per_set]
             )
         return error
 
@@ -326,6 +404,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--data", help="data root holding h3.6m/ and cmu_mocap/ (default ../shared/data)"
     )
+    parser.add_argument(
+        "--extra", help="folder of the extra training sets (default training_data/)"
+    )
     parser.add_argument("--threads", type=int, default=2, help="torch CPU threads (default 2)")
     args = parser.parse_args(argv)
     try:
@@ -348,19 +429,26 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(args.threads)
 
-    data = prepare_data(cfg, data_root)
+    try:
+        data = prepare_data(cfg, data_root, Path(args.extra) if args.extra else DEFAULT_EXTRA_ROOT)
+    except datasets.MissingDataError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
     for take in data.missing:
         print(f"note: training file absent, not used: {take}", file=sys.stderr)
     trainer = Trainer(cfg, data, out)
     if args.resume:
         trainer.resume()
-    zero_velocity = zero_velocity_validation_error(args.model, data.validation)
+    zero_velocity = ", ".join(
+        f"{name} {len(windows)} windows, zero-velocity "
+        f"{zero_velocity_validation_error(args.model, windows):.4f}"
+        for name, windows in data.validation.items()
+    )
     print(
         f"{args.model} {args.dataset} {args.config}: "
         f"{sum(p.numel() for p in trainer.model.parameters()):,} parameters, "
-        f"{len(data.sampler):,} training windows, {len(data.validation)} validation windows, "
-        f"step {trainer.step}/{cfg['train']['steps']}; zero-velocity validation "
-        f"{validation_metric(args.model)} {zero_velocity:.4f}",
+        f"{len(data.sampler):,} training windows, step {trainer.step}/{cfg['train']['steps']}; "
+        f"validation ({validation_metric(args.model)}): {zero_velocity}",
         file=sys.stderr,
     )
     trainer.run(args.max_minutes)

@@ -287,7 +287,7 @@ def test_training_resumes_exactly(kind, tmp_path):
         vectors = [models.rows_to_vectors(kind, r, stats) for r in rows]
         window = models.input_frames(cfg) + models.output_frames(cfg)
         sampler = datasets.WindowSampler(vectors, window, seed=0)
-        return train.TrainingData(sampler, rows[:3, :75], stats, [])
+        return train.TrainingData(sampler, {"h36m": rows[:3, :75]}, stats, [])
 
     straight = train.Trainer(cfg, data(), tmp_path / "straight")
     (tmp_path / "straight").mkdir()
@@ -309,3 +309,49 @@ def test_training_resumes_exactly(kind, tmp_path):
     assert {"mean", "std", "used_dims"} <= set(checkpoint["stats"])
     curve = (tmp_path / "split" / "curve.csv").read_text().splitlines()
     assert curve[0] == ",".join(train.CURVE_FIELDS) and len(curve) == 1 + 4  # steps 0, 1, 2, 4
+
+
+def test_mixed_sampler_draws_its_share_from_each_and_resumes():
+    main = datasets.WindowSampler([np.zeros((40, 2))], 10, seed=0)
+    extra = datasets.WindowSampler([np.ones((40, 2))], 10, seed=1)
+    mixed = datasets.MixedSampler(main, extra, 0.25)
+    batch = mixed.sample(8)
+    assert batch.shape == (8, 10, 2)
+    assert np.all(batch[:6] == 0) and np.all(batch[6:] == 1)
+    state = mixed.state()
+    after = mixed.sample(8)
+    mixed.load_state(state)
+    np.testing.assert_array_equal(mixed.sample(8), after)
+
+
+@pytest.mark.parametrize("kind", ["cha", "dgcn"])
+def test_fine_tuning_starts_from_the_shipped_weights(kind):
+    from motion_core import runtime
+
+    cfg = models.config(kind, "h36m", "cpu-mixed")
+    assert cfg["train"]["init"] == "shipped" and cfg["train"]["extra_sets"]
+    assert cfg["model"] == models.config(kind, "h36m", "cpu")["model"]
+    state, stats = train.shipped_start(cfg)
+    model = models.build_model(cfg)
+    model.load_state_dict(state)
+    history = synthetic_rows(H36M, 1, 60)
+    ours = models.TorchPredictor(model.eval(), cfg, stats).predict(history, 10)
+    shipped = runtime.load(train.SHIPPED_WEIGHTS / f"{kind}-h36m.npz")
+    np.testing.assert_allclose(ours, shipped.predict(history, 10), atol=1e-3)
+
+
+def test_an_extra_set_holds_out_whole_takes_for_validation(tmp_path, monkeypatch):
+    cfg = models.config("dgcn", "h36m", "cpu-mixed")
+    cfg["train"]["extra_sets"] = ["toy"]
+    takes = {f"take_{i:02d}": synthetic_rows(H36M, 1, 80, seed=i)[0] for i in range(20)}
+    (tmp_path / "toy").mkdir()
+    np.savez(tmp_path / "toy" / "rows.npz", **takes)
+    h36m = {"take": synthetic_rows(H36M, 1, 1000, seed=99)[0]}
+    monkeypatch.setattr(datasets, "load_takes", lambda takes, root: (h36m, []))
+    data = train.prepare_data(cfg, tmp_path, extra_root=tmp_path)
+    assert set(data.validation) == {"h36m", "toy"}
+    held = [takes["take_00"], takes["take_10"]]  # every tenth take, in name order
+    for window in data.validation["toy"]:
+        assert window.shape[0] == 10 + 25
+        assert any(np.all(np.isin(window, take)) for take in held)
+    assert len(data.sampler.extra.sequences) == 18

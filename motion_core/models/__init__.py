@@ -27,6 +27,9 @@ Presets:
 * ``cpu-residual``, ``cpu-short-residual`` (dgcn, dgcn3d): the same run with
   LearnTrajDep's residual GCN at about the same parameter count and the same
   number of steps, for the ablation.
+* ``cpu-mixed`` (cha, dgcn, dgcn3d): the ``cpu`` model fine-tuned from the shipped
+  ``cpu`` weights on H3.6M and the extra public mocap of ``benchmarks/training_set.py``
+  (``extra_sets``), half of every batch from each; one core each, beside the other.
 """
 
 from __future__ import annotations
@@ -59,7 +62,7 @@ def _cha(dataset: str, preset: str) -> dict:
         "grad_clip": None, "steps": 200_000, "output_frames": 25, "eta": 0.9,
         "validate_every": 2_000, "validation_windows": 256, "seed": 0,
     }
-    if preset == "cpu":
+    if preset in ("cpu", "cpu-mixed"):
         # Measured on this machine's 2 cores (shared): Table 3.1 at batch 16
         # and 25 recursive frames runs 0.46 steps/s (7 k samples a minute is
         # under a tenth of an epoch in 90 minutes). Halved filters, a 10-frame
@@ -71,6 +74,10 @@ def _cha(dataset: str, preset: str) -> dict:
             batch_size=32, lr=5e-4, lr_decay=0.5, lr_decay_every=2_200, steps=6_500,
             output_frames=10, validate_every=500, validation_windows=128,
         )
+    if preset == "cpu-mixed":
+        # From the shipped weights at 0.4x their peak rate, halved twice; one core
+        # runs ~0.8 steps/s beside a DGCN, so 3.6 k steps take about 75 minutes.
+        train.update(lr=2e-4, lr_decay_every=1_200, steps=3_600, **_MIXED)
     return {"model": model, "train": train}
 
 
@@ -133,6 +140,11 @@ def _dgcn(kind: str, dataset: str, preset: str) -> dict:
             batch_size=32, lr=1e-3, lr_decay=decay, lr_decay_every=steps // times, steps=steps,
             validate_every=500 if short else 1_000, validation_windows=256,
         )
+    if preset == "cpu-mixed":
+        # From the shipped weights at a third of their peak rate, falling x0.8 six
+        # times; one core runs ~2.7 steps/s beside a CHA: 12 k steps, about 75 minutes.
+        train.update(lr=3e-4, lr_decay=0.8, lr_decay_every=2_000, steps=12_000,
+                     validate_every=1_000, **_MIXED)
     if preset.endswith("-residual"):
         # the residual GCN's width is set to match the dense one's parameter count
         model.update(dense=False, activation="tanh", width=_matching_residual_width(model))
@@ -140,9 +152,12 @@ def _dgcn(kind: str, dataset: str, preset: str) -> dict:
 
 
 PRESETS = {
-    "cha": ("paper", "cpu"),
-    "dgcn": ("paper", "cpu", "cpu-residual", "cpu-short", "cpu-short-residual"),
+    "cha": ("paper", "cpu", "cpu-mixed"),
+    "dgcn": ("paper", "cpu", "cpu-residual", "cpu-short", "cpu-short-residual", "cpu-mixed"),
 }
+# Fine-tuning on more than H3.6M: the extra sets (folders of benchmarks/training_set.py),
+# the share of each batch drawn from them, and the weights it starts from.
+_MIXED = {"extra_sets": ["bandai"], "extra_fraction": 0.5, "init": "shipped"}
 PRESETS["dgcn3d"] = PRESETS["dgcn"]
 
 
