@@ -1,9 +1,10 @@
 """Every shipped model on the standard protocols: the thesis's 8 windows and 256, side by side.
 
-    .venv/bin/python benchmarks/protocol_tables.py [--models NAME ...] [--out DIR]
-        [--against DIR] [--data DIR]
+    .venv/bin/python benchmarks/protocol_tables.py [--models NAME ...] [--weights DIR]
+        [--out DIR] [--against DIR] [--data DIR]
 
-For each model (default: every weights file in ``motion_core/weights``) and each
+For each model (default: every weights file in ``--weights``, ``motion_core/weights``
+unless given: an earlier commit's weights can be measured from a folder) and each
 metric it is judged on (Euler angles and MPJPE for the angle models, MPJPE for the 3D
 ones), :func:`motion_core.protocol.evaluate` -- the evaluation CLI's own call -- runs
 over every action of the model's data set with 8 and with 256 windows. Each model's
@@ -36,9 +37,10 @@ def metrics_for(predictor) -> tuple[str, ...]:
     return ("mpjpe",) if predictor.output == "positions" else ("euler", "mpjpe")
 
 
-def evaluate_model(name: str, data_root: Path) -> dict:
-    """{metric: {windows: result}} for one shipped model on its data set."""
-    predictor = runtime.load(WEIGHTS / f"{name}.npz")
+def evaluate_model(path: Path, data_root: Path) -> dict:
+    """{metric: {windows: result}} for one weights file on its data set."""
+    predictor = runtime.load(path)
+    name = path.stem
     (dataset,) = predictor.skeletons
     return {
         metric: {
@@ -92,8 +94,8 @@ def largest_changes(results: dict, earlier: dict) -> dict[str, float]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--models", nargs="+",
-                        default=sorted(p.stem for p in WEIGHTS.glob("*.npz")))
+    parser.add_argument("--models", nargs="+", help="weights names (default: all in --weights)")
+    parser.add_argument("--weights", type=Path, default=WEIGHTS)
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     parser.add_argument("--against", type=Path, help="a folder of earlier results")
     parser.add_argument("--data", help="data root (default ../shared/data)")
@@ -104,8 +106,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {error}", file=sys.stderr)
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
-    for name in args.models:
-        results = evaluate_model(name, data_root)
+    for name in args.models or sorted(p.stem for p in args.weights.glob("*.npz")):
+        results = evaluate_model(args.weights / f"{name}.npz", data_root)
         (args.out / f"{name}.json").write_text(json.dumps(results, indent=1) + "\n")
         print(side_by_side(name, results), flush=True)
         earlier_path = args.against / f"{name}.json" if args.against else None

@@ -10,6 +10,7 @@ so tests can run the torch model the file describes beside the numpy runtime.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -62,6 +63,31 @@ def torch_model_from_weights(weights: Weights):
     return model.eval()
 
 
+def provenance(cfg: dict, extra_root: Path | None = None) -> dict:
+    """What a fine-tuning run started from and the extra sets it read, for the card: the
+    shipped weights' name, steps and time (read before the new weights replace them), and
+    each extra set's manifest but its per-take list."""
+    from motion_core.runtime.weights import load_weights
+    from motion_core.train import DEFAULT_EXTRA_ROOT, SHIPPED_WEIGHTS
+
+    found = {}
+    if cfg["train"].get("init") == "shipped":
+        start = load_weights(SHIPPED_WEIGHTS / f"{cfg['kind']}-{cfg['dataset']}.npz").meta
+        found["started_from"] = {
+            "name": start["name"], "steps": start["extra"]["steps"],
+            "wall_seconds": start["extra"]["wall_seconds"],
+            "preset": start["extra"]["preset"],
+        }
+    sets = {}
+    for name in cfg["train"].get("extra_sets", ()):
+        manifest = json.loads(((extra_root or DEFAULT_EXTRA_ROOT) / name / "manifest.json")
+                              .read_text())
+        sets[name] = {key: value for key, value in manifest.items() if key != "takes"}
+    if sets:
+        found["extra_sets"] = sets
+    return found
+
+
 def main(argv: list[str] | None = None) -> int:
     import os
     import platform
@@ -80,6 +106,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--conditions", help="how the run was trained, for the card (threads, what ran beside it)"
     )
+    parser.add_argument(
+        "--extra", help="folder of the extra training sets the run used (default training_data/)"
+    )
     args = parser.parse_args(argv)
     model, checkpoint = load_checkpoint(args.checkpoint)
     out = Path(args.out)
@@ -92,6 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     }
     if args.conditions:
         extra["conditions"] = args.conditions
+    extra.update(provenance(checkpoint["config"], Path(args.extra) if args.extra else None))
     path = export_model(
         checkpoint["config"], model.state_dict(), stats_from_tensors(checkpoint["stats"]), out,
         args.name or out.stem, extra, np.float16 if args.half else np.float32,

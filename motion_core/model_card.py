@@ -18,6 +18,12 @@ the dense one): parameters, steps, wall time, best validation, protocol averages
 and zero-velocity) with issue 14's criteria for 2-4 s; with ``--only-long-horizon``
 that section alone is rewritten in an existing card (the rest was measured when
 the model was made, from a run whose curve may be gone).
+``--real-takes`` adds the add-on's default path with this model on the real-take
+corpus (``benchmarks/real_takes.py --out``), with ``--before`` the same run with the
+weights the model replaced; ``--model-on-takes`` the model alone on the corpus under
+input variants (``benchmarks/model_on_takes.py --out``), the diagnosis of what makes
+it lose there. A model fine-tuned on extra public mocap (preset ``cpu-mixed``) says
+what it started from and each extra set's source, commit, licence and size.
 """
 
 from __future__ import annotations
@@ -325,24 +331,121 @@ def curve_section(curve: Path | None) -> list[str]:
     if curve is None or not curve.is_file():
         return []
     with open(curve) as handle:
-        rows = [r for r in csv.DictReader(handle) if r["validation_error"]]
+        reader = csv.DictReader(handle)
+        rows = [r for r in reader if r["validation_error"]]
+        per_set = [f for f in reader.fieldnames if f.startswith("validation_")
+                   and f != "validation_error"]
     step = max(1, len(rows) // 12)
+    sets = [f.removeprefix("validation_") for f in per_set]
     lines = [
         "## Learning curve (validation error on held-out training windows)",
         "",
-        "| step | wall time (min) | train loss | validation error |",
-        "|---|---|---|---|",
+    ]
+    if sets:
+        lines += [f"The validation error chosen on is the mean over the sets ({', '.join(sets)}) "
+                  "of each one's error over zero-velocity's on it; each set's own error beside.",
+                  ""]
+    lines += [
+        "| step | wall time (min) | train loss | validation error |"
+        + "".join(f" {name} |" for name in sets),
+        "|---|---|---|---|" + "---|" * len(sets),
     ]
     for r in rows[::step] + ([rows[-1]] if rows and (len(rows) - 1) % step else []):
         lines.append(f"| {r['step']} | {float(r['wall_seconds']) / 60:.1f} | {r['train_loss']} | "
-                     f"{float(r['validation_error']):.4f} |")
+                     f"{float(r['validation_error']):.4f} |"
+                     + "".join(f" {float(r[f]):.4f} |" for f in per_set))
+    return lines + [""]
+
+
+def _extra_set_text(name: str, about: dict, train: dict) -> str:
+    summary = about["summary"]
+    return (
+        f" With it, `{name}`: {summary['takes_used']} takes, {summary['rows']:,} rows at "
+        f"{about['rate_hz']:g} Hz ({summary['rows'] / about['rate_hz'] / 3600:.1f} h) from "
+        f"{about['source']} at {about['commit'][:10]}, read through the add-on by "
+        "benchmarks/training_set.py (manifest: benchmarks/training_set.json); "
+        f"{summary['held_out']} takes held out for evaluation (those numbered _001 and the "
+        "corpus's), every tenth of the rest held out whole for validation; "
+        f"{100 * train.get('extra_fraction', 0):.0f} % of every batch."
+    )
+
+
+def _corpus_counts(takes: list[dict]) -> dict:
+    ok = [t for t in takes if t["status"] == "ok"]
+    ratios = np.array([t["ratio_1s"] for t in ok])
+    return {"takes": len(ok), "beats": int((ratios < 1).sum()), "worst": float(ratios.max()),
+            "mean_400ms": float(np.mean([t["ratio_400ms"] for t in ok])),
+            "mean_1s": float(ratios.mean())}
+
+
+def real_takes_section(path: Path, before: Path | None) -> list[str]:
+    """The add-on's default path with this model on the corpus, beside the run it replaced."""
+    runs = {"this model": json.loads(path.read_text())}
+    if before is not None:
+        runs["the weights it replaced"] = json.loads(before.read_text())
+    first = runs["this model"]
+    lines = [
+        "## Real takes (the add-on's default path)", "",
+        f"From `benchmarks/real_takes.py --model {first['model']}`: the corpus of "
+        f"benchmarks/corpus, {first['cuts']} cuts a take, {first['horizon_seconds']:g} s "
+        "continued and judged from the keys against the take; ratio = the result's error over "
+        "holding the pose at the cut's (below 1 beats holding).", "",
+        "| take | " + " | ".join(f"{label} 400 ms / 1 s" for label in runs) + " |",
+        "|---|" + "---|" * len(runs),
+    ]
+    by_id = {label: {t["id"]: t for t in run["takes"]} for label, run in runs.items()}
+    for take in first["takes"]:
+        if take["status"] != "ok":
+            continue
+        cells = []
+        for label in runs:
+            other = by_id[label].get(take["id"], {})
+            cells.append(f"{other['ratio_400ms']:.2f} / {other['ratio_1s']:.2f}"
+                         if other.get("status") == "ok" else "–")
+        lines.append(f"| {take['id']} | " + " | ".join(cells) + " |")
+    counts = {label: _corpus_counts(run["takes"]) for label, run in runs.items()}
+    lines.append("| **beats holding (1 s), worst, mean 400 ms / 1 s** | " + " | ".join(
+        f"{c['beats']}/{c['takes']}, {c['worst']:.2f}, {c['mean_400ms']:.2f} / {c['mean_1s']:.2f}"
+        for c in counts.values()) + " |")
+    return lines + [""]
+
+
+def model_on_takes_section(weights, path: Path) -> list[str]:
+    """The model alone on the corpus, under the input variants that isolate a cause."""
+    found = json.loads(path.read_text())
+    kind = weights.meta["extra"].get("kind", weights.model)
+    columns = [c for c in found["summary"] if c.split(" ")[0] == kind]
+    if not columns:
+        return []
+    variants = [c.split(" ", 1)[1] for c in columns]
+    lines = [
+        "## On real takes, the model alone: what makes it lose", "",
+        "From `benchmarks/model_on_takes.py`: the model continues 2 s of each corpus cut "
+        "for 1 s at the model's edge (mirror image averaged, drift removed; nothing of the "
+        "recipe after it), judged on the joints with the root zeroed, over holding the "
+        "last pose; each variant changes one thing of the input (see the script).", "",
+        "| take | " + " | ".join(variants) + " |",
+        "|---|" + "---|" * len(variants),
+    ]
+    for take, ratios in found["takes"].items():
+        lines.append(f"| {take} | " + " | ".join(f"{ratios[c]:.2f}" for c in columns) + " |")
+    summary = found["summary"]
+    count = len(found["takes"])
+    lines += [
+        "| **beats holding** | " + " | ".join(
+            f"{summary[c]['beats_hold']}/{count}" for c in columns) + " |",
+        "| **mean ratio** | " + " | ".join(
+            f"{summary[c]['mean_ratio']:.2f}" for c in columns) + " |",
+        "| **worst** | " + " | ".join(f"{summary[c]['worst']:.2f}" for c in columns) + " |",
+    ]
     return lines + [""]
 
 
 def card(
     weights_path: Path, curve: Path | None, data_root: Path,
     ablation: Path | None = None, ablation_curve: Path | None = None,
-    long_horizon: Path | None = None,
+    long_horizon: Path | None = None, real_takes: Path | None = None,
+    before: Path | None = None, model_on_takes: Path | None = None,
 ) -> str:
     weights = load_weights(weights_path)
     predictor = runtime.from_weights(weights)
@@ -354,6 +457,8 @@ def card(
         for t in datasets.missing_files(data_root, dataset, split)
     ]
     train = extra.get("train", {})
+    extra_sets = extra.get("extra_sets", {})
+    start = extra.get("started_from")
     lines = [
         f"# Model card: {weights.name}",
         "",
@@ -363,8 +468,13 @@ def card(
         f"- Data: {dataset}, the standard split ("
         + ("train S1 S6 S7 S8 S9 S11, test S5" if dataset == "h36m" else "train / test folders")
         + "); the last 10 % of every training take is held out for validation. Files missing "
-        f"from the data copy and therefore not used: {', '.join(missing) or 'none'}.",
-        f"- Training: {extra.get('steps', '?')} steps, "
+        f"from the data copy and therefore not used: {', '.join(missing) or 'none'}."
+        + "".join(_extra_set_text(name, about, train) for name, about in extra_sets.items()),
+        "- Training: "
+        + (f"fine-tuned from the shipped `{start['name']}` (preset `{start['preset']}`, "
+           f"{start['steps']} steps, {float(start['wall_seconds']) / 60:.0f} min), then "
+           if start else "")
+        + f"{extra.get('steps', '?')} steps, "
         f"{float(extra.get('wall_seconds', 0)) / 60:.0f} min wall time on "
         f"{extra.get('machine', 'an unrecorded machine')}"
         + (f" ({extra['conditions']})" if "conditions" in extra else "")
@@ -372,7 +482,8 @@ def card(
         f"{extra.get('best_validation', float('nan')):.4f} ({extra.get('validation_metric', '')}).",
         f"- Configuration: `{json.dumps(weights.config, sort_keys=True)}`",
         f"- Optimisation: `{json.dumps(train, sort_keys=True)}`",
-        f"- Licence: {LICENCES[dataset]}",
+        f"- Licence: {LICENCES[dataset]}"
+        + "".join(f" The `{name}` set: {about['licence']}" for name, about in extra_sets.items()),
         "",
         "## Results on the standard protocol",
         "",
@@ -395,6 +506,10 @@ def card(
         )
     if long_horizon is not None:
         lines += long_horizon_from(weights, long_horizon)
+    if real_takes is not None:
+        lines += real_takes_section(real_takes, before)
+    if model_on_takes is not None:
+        lines += model_on_takes_section(weights, model_on_takes)
     return "\n".join(lines) + "\n"
 
 
@@ -414,6 +529,11 @@ def main(argv: list[str] | None = None) -> int:
         "--only-long-horizon", action="store_true",
         help="rewrite only the long-continuation section of the existing card",
     )
+    parser.add_argument("--real-takes", type=Path, help="benchmarks/real_takes.py's JSON")
+    parser.add_argument("--before", type=Path, help="the same run with the replaced weights")
+    parser.add_argument(
+        "--model-on-takes", type=Path, help="benchmarks/model_on_takes.py's JSON"
+    )
     parser.add_argument("--data")
     args = parser.parse_args(argv)
     out = args.out or args.weights.with_suffix(".md")
@@ -426,7 +546,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     text = card(
         args.weights, args.curve, datasets.resolve_data_root(args.data),
-        args.ablation, args.ablation_curve, args.long_horizon,
+        args.ablation, args.ablation_curve, args.long_horizon, args.real_takes, args.before,
+        args.model_on_takes,
     )
     out.write_text(text)
     print(f"wrote {out}")

@@ -19,10 +19,14 @@ Presets with ``extra_sets`` (``cpu-mixed``) also train on the rows that
 ``training_data/``): every tenth take of a set (in name order) is held out whole
 for validation, with windows of the model's input + 25 frames; half of each batch
 (``extra_fraction``) is drawn from the extra sets. The checkpoint is then chosen on
-the mean over the sets of each one's error over zero-velocity's on it, and the
-curve keeps each set's error too. ``init: shipped`` starts from the shipped
-weights of the same model (``motion_core/weights/<kind>-<dataset>.npz``) and keeps
-their normalisation statistics.
+the mean over the sets of each one's error over zero-velocity's on it, among the
+checkpoints whose error on the data set's own windows is at most
+``MAIN_SET_TOLERANCE`` above the starting weights' (the protocols must not regress),
+and the curve keeps each set's error too; every validated checkpoint's weights are
+kept in ``steps/`` so another choice can be made afterwards. ``init: shipped``
+starts from the shipped weights of the same model
+(``motion_core/weights/<kind>-<dataset>.npz``) and keeps their normalisation
+statistics.
 
 Run folder (default ``runs/<kind>-<dataset>-<preset>``): ``last.pt`` (resume
 from it with ``--resume``), ``best.pt``, ``curve.csv`` (step, wall seconds,
@@ -61,6 +65,9 @@ VALIDATION_OBSERVED = protocol.OBSERVED
 VALIDATION_FUTURE = protocol.PREDICTED
 VALIDATION_STRIDE = 5  # frames between candidate validation windows
 EXTRA_HELD_OUT_EVERY = 10  # every tenth take of an extra set validates, whole
+# Fine-tuning on extra sets may cost the data set's own validation at most this share:
+# the protocol tables may be at most 3 % worse than the weights it started from.
+MAIN_SET_TOLERANCE = 0.03
 CURVE_FIELDS = ("step", "wall_seconds", "train_loss", "validation_error")
 DEFAULT_EXTRA_ROOT = Path(__file__).resolve().parents[1] / "training_data"
 SHIPPED_WEIGHTS = Path(__file__).resolve().parent / "weights"
@@ -253,6 +260,11 @@ class Trainer:
             name: zero_velocity_validation_error(cfg["kind"], windows)
             for name, windows in data.validation.items()
         } if len(data.validation) > 1 else {}
+        # the starting weights' error on the data set's own windows (before any resume)
+        self.main_start = (
+            validation_error(self.predictor, next(iter(data.validation.values())))
+            if self.zero_velocity else None
+        )
 
     @property
     def curve_fields(self) -> tuple[str, ...]:
@@ -321,12 +333,20 @@ class Trainer:
         self.step += 1
         return loss.item()
 
+    def eligible(self, per_set: list[float]) -> bool:
+        """Whether a checkpoint keeps the data set's own error within the tolerance."""
+        return not per_set or per_set[0] <= (1.0 + MAIN_SET_TOLERANCE) * self.main_start
+
     def validate_and_save(self, train_loss: float) -> float:
         error, per_set = self.validation_errors()
-        if error < self.best_validation:
+        if error < self.best_validation and self.eligible(per_set):
             self.best_validation, self.best_step = error, self.step
             self.save("best.pt")
         self.save("last.pt")
+        if per_set:  # a fine-tuning run keeps every validated checkpoint's weights
+            (self.out / "steps").mkdir(exist_ok=True)
+            snapshot = {k: v for k, v in self.checkpoint().items() if k != "optimizer"}
+            torch.save(snapshot, self.out / "steps" / f"step-{self.step:06d}.pt")
         curve = self.out / "curve.csv"
         new = not curve.exists()
         with curve.open("a", newline="") as handle:

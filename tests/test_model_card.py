@@ -136,3 +136,31 @@ def test_only_the_long_horizon_section_is_rewritten_in_an_existing_card(tmp_path
     model_card.main([str(weights), "--out", str(bare), "--long-horizon", str(results),
                      "--only-long-horizon"])
     assert bare.read_text() == before + "\n" + "\n".join(section).rstrip("\n") + "\n"
+
+
+def corpus_run(ratios):
+    """A real_takes.py result with these (400 ms, 1 s) ratios, one failed take after them."""
+    takes = [{"id": f"take{i}", "status": "ok", "ratio_400ms": a, "ratio_1s": b}
+             for i, (a, b) in enumerate(ratios)]
+    takes.append({"id": "broken", "status": "failed", "error": "no mapping"})
+    return {"model": "dgcn", "cuts": 4, "horizon_seconds": 1.0, "takes": takes}
+
+
+def test_the_real_take_section_counts_from_the_takes(tmp_path):
+    after, before = tmp_path / "after.json", tmp_path / "before.json"
+    after.write_text(json.dumps(corpus_run([(0.5, 0.6), (0.9, 1.2), (0.7, 0.9)])))
+    before.write_text(json.dumps(corpus_run([(0.8, 0.9), (1.1, 1.3), (0.9, 1.0)])))
+    lines = model_card.real_takes_section(after, before)
+    assert table_row(lines, "take1") == ["0.90 / 1.20", "1.10 / 1.30"]
+    assert not any(line.startswith("| broken |") for line in lines)
+    assert table_row(lines, "**beats holding (1 s), worst, mean 400 ms / 1 s**") == [
+        "2/3, 1.20, 0.70 / 0.90", "1/3, 1.30, 0.93 / 1.07"]
+
+
+def test_a_mixed_run_curve_shows_each_set(tmp_path):
+    curve = tmp_path / "curve.csv"
+    curve.write_text("step,wall_seconds,train_loss,validation_error,validation_h36m,"
+                     "validation_bandai\n0,0.0,nan,0.9,1.0,1.2\n500,60.0,1.5,0.8,0.95,1.0\n")
+    lines = model_card.curve_section(curve)
+    assert "| step | wall time (min) | train loss | validation error | h36m | bandai |" in lines
+    assert "| 500 | 1.0 | 1.5 | 0.8000 | 0.9500 | 1.0000 |" in lines

@@ -355,3 +355,23 @@ def test_an_extra_set_holds_out_whole_takes_for_validation(tmp_path, monkeypatch
         assert window.shape[0] == 10 + 25
         assert any(np.all(np.isin(window, take)) for take in held)
     assert len(data.sampler.extra.sequences) == 18
+
+
+def test_fine_tuning_never_chooses_a_checkpoint_that_costs_the_data_set(tmp_path):
+    cfg = tiny_config("dgcn")
+    cfg["train"].update(batch_size=4, steps=2, validate_every=1, validation_windows=3)
+    rows = synthetic_rows(H36M, 4, 120)
+    stats = identity_stats(H36M)
+    vectors = [models.rows_to_vectors("dgcn", r, stats) for r in rows]
+    sampler = datasets.WindowSampler(vectors, 20, seed=0)
+    validation = {"h36m": rows[:3, :75], "extra": rows[3:, :35]}
+    trainer = train.Trainer(cfg, train.TrainingData(sampler, validation, stats, []), tmp_path)
+    assert trainer.main_start == pytest.approx(train.validation_error(
+        trainer.predictor, validation["h36m"]))
+    trainer.main_start *= 1e-3  # every checkpoint now costs the data set far more than 3 %
+    trainer.run(None)
+    assert trainer.best_step == -1 and not (tmp_path / "best.pt").exists()
+    assert sorted(p.name for p in (tmp_path / "steps").iterdir()) == [
+        "step-000000.pt", "step-000001.pt", "step-000002.pt"]
+    header = (tmp_path / "curve.csv").read_text().splitlines()[0]
+    assert header.endswith("validation_h36m,validation_extra")
