@@ -20,7 +20,6 @@ from motion_core.history_match import hand_over_to_history
 from motion_core.model_edge import ModelInput, predict_rows
 from motion_core.motion import CanonicalMotion
 from motion_core.recipe import FULL_TRUST, Recipe, Trust
-from motion_core.root_motion import rows_to_trajectory
 from motion_core.root_travel import (
     continue_root,
     ground_on_planted_feet,
@@ -95,17 +94,10 @@ def keep_trust(work: Work) -> Work:
 
 def continue_the_root(work: Work) -> Work:
     """The root after the cut: heading and ground path by the recipe's mode, height and
-    tilt from the model where it predicts them."""
-    history, rows, recipe = work.take.history, work.rows, work.recipe
-    observed = root_trajectory(history)
-    predicted = None
-    if recipe.root_from_model:  # the predicted rows continue the observed ones
-        positions, rotations = rows_to_trajectory(
-            np.concatenate([work.take.rows[-1:], rows]), history.skeleton,
-            start_position=observed[0][-1], start_rotation=observed[1][-1],
-        )
-        predicted = (positions[1:], rotations[1:])
-    root = continue_root(observed, predicted, recipe.root, history.rate_hz, len(rows))
+    tilt as at the cut."""
+    history = work.take.history
+    root = continue_root(root_trajectory(history), work.recipe.root, history.rate_hz,
+                         len(work.rows))
     return replace(work, root=root)
 
 

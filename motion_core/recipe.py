@@ -1,7 +1,7 @@
 """What one continuation does, decided once: the decision record and its wording.
 
 :func:`decide` is the only place on the core path that reads the options, the
-predictor's traits (learned or a baseline, whether it predicts the root) and the
+predictor's trait (learned or a baseline) and the
 take's traits (whether it repeats, whether it is long enough to match). It returns a
 frozen :class:`Recipe`; the core call (:mod:`motion_core.continuation`) executes it as a
 list of passes (:func:`motion_core.passes.passes_for`), and :func:`describe` words it
@@ -72,7 +72,6 @@ class Recipe:
     check_on_take: bool  # the model, going on alone, is checked on the take's history
     blend_rows: int  # the seam's offset fades out over these rows
     root: str  # one of ROOT_MODES
-    root_from_model: bool  # the model predicts the root's height and tilt
     travel_on_feet: bool  # the root's ground path follows the planted feet
     lock_feet: bool  # planted feet held where they landed (two-bone IK)
 
@@ -132,7 +131,6 @@ def decide(options: Options, predictor, history: CanonicalMotion,
         check_on_take=options.self_check and learned and lead is None,
         blend_rows=options.blend_rows,
         root=options.root,
-        root_from_model=predictor.predicts_root,
         travel_on_feet=travel,
         lock_feet=travel and learned,  # in place a walk's feet cannot stay where they stepped
     )

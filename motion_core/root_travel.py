@@ -2,11 +2,11 @@
 
 * :func:`continue_root` -- heading and ground-plane position either continue the speed
   and turning rate observed over the last ``root_history_seconds`` (``"continue"``) or
-  stay where they were at the cut (``"in_place"``); tilt and height come from the
-  prediction where the model predicts the root, kept within the heights the history
-  visited plus a margin (a long prediction cannot sink the hips into the floor), else
-  they stay as they were at the cut (repeating H3.6M's last per-frame root delta would
-  keep the body tipping over);
+  stay where they were at the cut (``"in_place"``); tilt and height stay as they were
+  at the cut, whatever the model: a model's own root (CHA predicts H3.6M's per-frame
+  root deltas) tips and sinks the body on takes from elsewhere (the real-take corpus
+  with CHA: beating holding on 9 of 17 takes with it, 13 without; worst 2.79 against
+  1.11; docs/RESULTS.md, Root and feet);
 * :func:`ground_on_planted_feet` -- wherever a foot is planted the root moves by what
   that foot pushed, so a prediction whose legs stop does not skate on at the observed
   speed. Two things keep that push true to the rig in world space (measured through
@@ -55,21 +55,15 @@ def root_trajectory(motion: CanonicalMotion) -> tuple[np.ndarray, np.ndarray]:
 
 
 def continue_root(
-    observed: tuple[np.ndarray, np.ndarray], predicted: tuple[np.ndarray, np.ndarray] | None,
-    mode: str, rate_hz: float, horizon: int | None = None, tuning: Tuning = TUNING,
+    observed: tuple[np.ndarray, np.ndarray], mode: str, rate_hz: float, horizon: int,
+    tuning: Tuning = TUNING,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The root trajectory after the cut (see the module): ``observed`` at ``rate_hz``,
-    ``predicted`` the model's (None: the root held as it was at the cut for ``horizon``
-    rows). A turn goes on only while the root travels (``tuning.turn_speeds_mm_s``).
-    Returns (H, 3), (H, 3, 3)."""
+    """The root trajectory for ``horizon`` rows after the cut (see the module):
+    ``observed`` at ``rate_hz``. A turn goes on only while the root travels
+    (``tuning.turn_speeds_mm_s``). Returns (H, 3), (H, 3, 3)."""
     if mode not in ROOT_MODES:
         raise ValueError(f"root motion must be one of {ROOT_MODES}, not {mode!r}")
     obs_positions, obs_rotations = observed
-    if predicted is None:
-        predicted = (np.repeat(obs_positions[-1:], horizon, 0),
-                     np.repeat(obs_rotations[-1:], horizon, 0))
-    pred_positions, pred_rotations = predicted
-    horizon = len(pred_positions)
     steps = np.arange(1, horizon + 1, dtype=np.float64)
     yaw_last = heading(obs_rotations[-1])
     recent = recent_rows(rate_hz, tuning)
@@ -93,10 +87,8 @@ def continue_root(
         ground = np.repeat(obs_positions[-1:, [0, 2]], horizon, axis=0)
     positions = np.empty((horizon, 3))
     positions[:, [0, 2]] = ground
-    heights = obs_positions[:, 1]
-    margin = tuning.height_margin_mm
-    positions[:, 1] = np.clip(pred_positions[:, 1], heights.min() - margin, heights.max() + margin)
-    tilt = yaw_matrix(-heading(pred_rotations)) @ pred_rotations
+    positions[:, 1] = obs_positions[-1, 1]
+    tilt = yaw_matrix(-yaw_last) @ obs_rotations[-1]
     return positions, yaw_matrix(yaw_path) @ tilt
 
 

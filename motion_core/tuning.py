@@ -73,8 +73,6 @@ class Tuning:
         (300.0, 800.0), "a turn goes on in full from the upper speed, not below the lower")
     turn_fade_seconds: float = _tuned(
         0.5, "a turn fades over this: most of a walking curve, no spin after a kick")
-    height_margin_mm: float = _tuned(
-        100.0, "the predicted hips stay within the heights seen, plus this")
 
     # ---- feet on the ground (RESULTS.md: Root and feet) ------------------------------
     travel_contact_mm: float = _tuned(

@@ -54,8 +54,8 @@ def faded_turn(rate_per_row: float, rows: np.ndarray, rate_hz: float = 25.0) -> 
 
 def test_root_keeps_its_speed_and_a_fading_turn():
     positions, rotations = turning_path()
-    observed, truth = (positions[:50], rotations[:50]), (positions[50:], rotations[50:])
-    got_p, got_r = continue_root(observed, truth, "continue", 25.0)
+    observed = (positions[:50], rotations[:50])
+    got_p, got_r = continue_root(observed, "continue", 25.0, 10)
     np.testing.assert_allclose(
         np.unwrap(heading(got_r)), 0.02 * 49 + faded_turn(0.02, np.arange(1, 11)), atol=1e-9
     )
@@ -66,30 +66,17 @@ def test_root_keeps_its_speed_and_a_fading_turn():
 
 def test_a_body_turning_on_the_spot_does_not_keep_spinning():
     positions, rotations = turning_path(speed=0.0, turn_per_frame=0.05)  # a kick, a spin
-    _, got_r = continue_root((positions[:50], rotations[:50]),
-                             (positions[50:], rotations[50:]), "continue", 25.0)
+    _, got_r = continue_root((positions[:50], rotations[:50]), "continue", 25.0, 10)
     np.testing.assert_allclose(heading(got_r), heading(rotations[49]), atol=1e-9)
 
 
 def test_root_in_place_stays_at_the_cut():
     positions, rotations = turning_path()
-    got_p, got_r = continue_root(
-        (positions[:50], rotations[:50]), (positions[50:], rotations[50:]), "in_place", 12
-    )
+    got_p, got_r = continue_root((positions[:50], rotations[:50]), "in_place", 12, 10)
     np.testing.assert_allclose(got_p[:, [0, 2]], np.repeat(positions[49:50, [0, 2]], 10, 0))
     np.testing.assert_allclose(heading(got_r), 0.02 * 49, atol=1e-9)
     with pytest.raises(ValueError, match="root motion must be one of"):
-        continue_root((positions, rotations), (positions, rotations), "fly", 25.0)
-
-
-def test_predicted_height_stays_within_what_the_history_visited():
-    positions, rotations = turning_path()
-    sinking = positions[50:].copy()
-    sinking[:, 1] = np.linspace(900.0, -9000.0, 10)  # a model drifting through the floor
-    got_p, _ = continue_root((positions[:50], rotations[:50]), (sinking, rotations[50:]),
-                             "continue", 25.0)
-    assert got_p[:, 1].min() >= 900.0 - 100.0 - 1e-9
-    assert got_p[0, 1] == sinking[0, 1]  # inside the range: untouched
+        continue_root((positions, rotations), "fly", 25.0, 10)
 
 
 def test_blend_removes_the_pop_and_fades_out():
@@ -226,9 +213,10 @@ def test_sixty_seconds_stay_physical():
         assert low - 100.0 - 1e-6 <= heights.min() <= heights.max() <= high + 100.0 + 1e-6
 
 
-def test_a_model_that_does_not_predict_the_root_keeps_its_tilt_and_height():
+def test_no_model_moves_the_roots_tilt_and_height():
     """H3.6M codes the root as per-frame deltas: repeating the last one (what a DGCN pass
-    or zero-velocity does with columns it does not predict) would keep the body tipping."""
+    or zero-velocity does with columns it does not predict) would keep the body tipping,
+    and CHA's own root tips and sinks the body on takes from elsewhere."""
     motion = walk_motion(H36M)
     pitch = np.clip(np.arange(50) - 40, 0, None) * 0.02  # leaning forward faster and faster
     root = Rotation.from_rotvec(np.stack([pitch, 0 * pitch, 0 * pitch], -1)).as_matrix()
@@ -237,16 +225,14 @@ def test_a_model_that_does_not_predict_the_root_keeps_its_tilt_and_height():
     positions = motion.root_positions[:50].copy()
     positions[-10:, 1] -= np.arange(1, 11) * 5.0  # and sinking
     history = CanonicalMotion(positions, expmaps, H36M, 25.0)
-    for name in ("zero-velocity", "dgcn-h36m"):
+    for name in ("zero-velocity", "dgcn-h36m", "cha-h36m"):
         predictor = runtime.load(name)
-        assert not predictor.predicts_root
         got = continue_motion(history, predictor, 25).motion
         tilt = geodesic_angle(
             expmap_to_rotmat(got.expmaps[:, 0]), expmap_to_rotmat(expmaps[-1:, 0])
         )
         assert tilt.max() < 1e-9, name
         np.testing.assert_allclose(got.root_positions[:, 1], positions[-1, 1])
-    assert runtime.load("cha-h36m").predicts_root
 
 
 def test_a_repeating_take_goes_on_with_its_own_cycle():

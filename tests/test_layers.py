@@ -61,7 +61,7 @@ def test_every_layer_has_modules(package):
 
 
 # ---- the core call's own rules -------------------------------------------------------
-PREDICTOR_TRAITS = ("trained", "predicts_root")
+PREDICTOR_TRAITS = ("trained",)
 # The decision reads the traits and the runtime defines them; nothing else branches on them.
 TRAIT_READERS = ("motion_core/recipe.py", "motion_core/runtime/")
 
@@ -86,8 +86,8 @@ def test_nothing_but_the_decision_reads_the_predictors_traits():
 
 def test_the_trait_checker_sees_a_read(tmp_path):
     fake = tmp_path / "probe.py"
-    fake.write_text("def f(p):\n    return p.trained or p.predicts_root\n")
-    assert [r.split()[-1] for r in trait_reads(fake)] == [".trained", ".predicts_root"]
+    fake.write_text("def f(p, q):\n    return p.trained or q.trained\n")
+    assert [r.split()[-1] for r in trait_reads(fake)] == [".trained", ".trained"]
 
 
 def module_path(name: str) -> Path | None:

@@ -48,10 +48,6 @@ class Predictor:
     native_horizon: int | None = None  # rows one pass predicts; longer horizons chain passes
     rate_hz: float | None = None  # real rows per second of its training data; None: any rate
     stats: tuple[np.ndarray, np.ndarray] | None = None  # training (mean, std) of each column
-    # Whether the model predicts the root's six columns; where it does not, a pass
-    # repeats the last row's, which for H3.6M's per-frame deltas would keep the
-    # root turning and sinking at its last rate.
-    predicts_root: bool = False
 
     @property
     def trained(self) -> bool:
@@ -156,8 +152,7 @@ def _cha_predictor(weights: Weights) -> Predictor:
         out[..., used] = predicted * std[used] + mean[used]
         return out
 
-    predicts_root = bool(np.isin(np.arange(6), used).all())
-    return _trained(weights, history, one_pass, native, predicts_root=predicts_root)
+    return _trained(weights, history, one_pass, native)
 
 
 def _dgcn_predictor(weights: Weights) -> Predictor:
