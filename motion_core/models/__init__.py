@@ -29,7 +29,8 @@ Presets:
   number of steps, for the ablation.
 * ``cpu-mixed`` (cha, dgcn, dgcn3d): the ``cpu`` model fine-tuned from the shipped
   ``cpu`` weights on H3.6M and the extra public mocap of ``benchmarks/training_set.py``
-  (``extra_sets``), half of every batch from each; one core each, beside the other.
+  (``extra_sets``), a share of every batch from it (DGCN half, CHA a quarter); one
+  core each, beside the other.
 """
 
 from __future__ import annotations
@@ -75,9 +76,12 @@ def _cha(dataset: str, preset: str) -> dict:
             output_frames=10, validate_every=500, validation_windows=128,
         )
     if preset == "cpu-mixed":
-        # From the shipped weights at 0.4x their peak rate, halved twice; one core
-        # runs ~0.8 steps/s beside a DGCN, so 3.6 k steps take about 75 minutes.
-        train.update(lr=2e-4, lr_decay_every=1_200, steps=3_600, **_MIXED)
+        # From the shipped weights at a tenth of their peak rate, halved twice, a quarter
+        # of each batch from the extra set: at 0.4x the rate and half the batch, the H3.6M
+        # validation error rose 8 % in 500 steps and 15 % in 1,000 (the extra set's fell
+        # 39 %). One core runs ~0.8 steps/s beside a DGCN: 3.6 k steps, about 75 minutes.
+        train.update(lr=5e-5, lr_decay_every=1_200, steps=3_600,
+                     **{**_MIXED, "extra_fraction": 0.25})
     return {"model": model, "train": train}
 
 
