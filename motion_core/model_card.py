@@ -3,7 +3,8 @@
     python -m motion_core.model_card WEIGHTS [--curve RUN/curve.csv] [--out CARD.md]
         [--ablation OTHER.npz [--ablation-curve OTHER_RUN/curve.csv]]
         [--long-horizon benchmarks/results/long_horizon/long_horizon_DATASET.json
-         [--only-long-horizon]]
+        [--real-takes RUN.json [--before RUN.json]] [--model-on-takes RUN.json]
+        [--only-sections]
 
 The card evaluates the weights on the standard protocol (8 windows, every
 evaluable action: Euler angles, and MPJPE for H3.6M) beside zero-velocity and
@@ -15,9 +16,10 @@ model beside another run of the same data and metric (the residual GCN against
 the dense one): parameters, steps, wall time, best validation, protocol averages.
 ``--long-horizon`` adds the model's long continuations from a
 ``benchmarks/long_horizon.py`` run (the plain model, the add-on's own core call,
-and zero-velocity) with issue 14's criteria for 2-4 s; with ``--only-long-horizon``
-that section alone is rewritten in an existing card (the rest was measured when
-the model was made, from a run whose curve may be gone).
+and zero-velocity) with issue 14's criteria for 2-4 s. With ``--only-sections`` the
+sections given (long continuations, real takes, the model on real takes) alone are
+rewritten in an existing card (the rest was measured when the model was made, from a
+run whose curve may be gone).
 ``--real-takes`` adds the add-on's default path with this model on the real-take
 corpus (``benchmarks/real_takes.py --out``), with ``--before`` the same run with the
 weights the model replaced; ``--model-on-takes`` the model alone on the corpus under
@@ -284,12 +286,12 @@ def long_horizon_from(weights, path: Path) -> list[str]:
     return long_horizon_section(weights, json.loads(path.read_text()), path)
 
 
-def with_long_horizon_section(card_text: str, section: list[str]) -> str:
-    """``card_text`` with its long-continuation section (to the next ``## `` heading or
-    the end) replaced by ``section``, or ``section`` added at the end."""
+def with_section(card_text: str, section: list[str]) -> str:
+    """``card_text`` with the section headed as ``section`` (to the next ``## `` heading
+    or the end) replaced by it, or ``section`` added at the end."""
     lines = card_text.rstrip("\n").split("\n")
-    if LONG_HORIZON_HEADING in lines:
-        start = lines.index(LONG_HORIZON_HEADING)
+    if section[0] in lines:
+        start = lines.index(section[0])
         later = [i for i in range(start + 1, len(lines)) if lines[i].startswith("## ")]
         end = later[0] if later else len(lines)
     else:
@@ -378,11 +380,13 @@ def _corpus_counts(takes: list[dict]) -> dict:
             "mean_1s": float(ratios.mean())}
 
 
-def real_takes_section(path: Path, before: Path | None) -> list[str]:
-    """The add-on's default path with this model on the corpus, beside the run it replaced."""
+def real_takes_section(path: Path, before: Path | None,
+                       before_label: str = "the weights it replaced") -> list[str]:
+    """The add-on's default path with this model on the corpus, beside an earlier run
+    (``before``, called ``before_label``)."""
     runs = {"this model": json.loads(path.read_text())}
     if before is not None:
-        runs["the weights it replaced"] = json.loads(before.read_text())
+        runs[before_label] = json.loads(before.read_text())
     first = runs["this model"]
     lines = [
         "## Real takes (the add-on's default path)", "",
@@ -446,6 +450,7 @@ def card(
     ablation: Path | None = None, ablation_curve: Path | None = None,
     long_horizon: Path | None = None, real_takes: Path | None = None,
     before: Path | None = None, model_on_takes: Path | None = None,
+    before_label: str = "the weights it replaced",
 ) -> str:
     weights = load_weights(weights_path)
     predictor = runtime.from_weights(weights)
@@ -504,13 +509,25 @@ def card(
         lines += ablation_section(
             weights, results[metrics[0]], curve, ablation, ablation_curve, data_root
         )
-    if long_horizon is not None:
-        lines += long_horizon_from(weights, long_horizon)
-    if real_takes is not None:
-        lines += real_takes_section(real_takes, before)
-    if model_on_takes is not None:
-        lines += model_on_takes_section(weights, model_on_takes)
+    for section in measured_sections(weights, long_horizon, real_takes, before,
+                                     model_on_takes, before_label):
+        lines += section
     return "\n".join(lines) + "\n"
+
+
+def measured_sections(
+    weights, long_horizon: Path | None, real_takes: Path | None, before: Path | None,
+    model_on_takes: Path | None, before_label: str = "the weights it replaced",
+) -> list[list[str]]:
+    """The card's sections made from benchmark runs, each starting with its heading."""
+    sections = []
+    if long_horizon is not None:
+        sections.append(long_horizon_from(weights, long_horizon))
+    if real_takes is not None:
+        sections.append(real_takes_section(real_takes, before, before_label))
+    if model_on_takes is not None:
+        sections.append(model_on_takes_section(weights, model_on_takes))
+    return [s for s in sections if s]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -526,28 +543,37 @@ def main(argv: list[str] | None = None) -> int:
         "--long-horizon", type=Path, help="benchmarks/long_horizon.py's JSON for this data set"
     )
     parser.add_argument(
-        "--only-long-horizon", action="store_true",
-        help="rewrite only the long-continuation section of the existing card",
+        "--only-sections", action="store_true",
+        help="rewrite only the sections given (--long-horizon, --real-takes, "
+             "--model-on-takes) in the existing card",
     )
     parser.add_argument("--real-takes", type=Path, help="benchmarks/real_takes.py's JSON")
-    parser.add_argument("--before", type=Path, help="the same run with the replaced weights")
+    parser.add_argument("--before", type=Path, help="an earlier run of the same (default: "
+                        "with the weights this model replaced)")
+    parser.add_argument("--before-label", default="the weights it replaced",
+                        help="what the earlier run was, for its column")
     parser.add_argument(
         "--model-on-takes", type=Path, help="benchmarks/model_on_takes.py's JSON"
     )
     parser.add_argument("--data")
     args = parser.parse_args(argv)
     out = args.out or args.weights.with_suffix(".md")
-    if args.only_long_horizon:
-        if args.long_horizon is None or not out.is_file():
-            parser.error("--only-long-horizon needs --long-horizon and an existing card")
-        section = long_horizon_from(load_weights(args.weights), args.long_horizon)
-        out.write_text(with_long_horizon_section(out.read_text(), section))
-        print(f"rewrote the long continuations of {out}")
+    if args.only_sections:
+        sections = measured_sections(load_weights(args.weights), args.long_horizon,
+                                     args.real_takes, args.before, args.model_on_takes,
+                                     args.before_label)
+        if not sections or not out.is_file():
+            parser.error("--only-sections needs a section's results and an existing card")
+        text = out.read_text()
+        for section in sections:
+            text = with_section(text, section)
+        out.write_text(text)
+        print(f"rewrote {', '.join(s[0].removeprefix('## ') for s in sections)} in {out}")
         return 0
     text = card(
         args.weights, args.curve, datasets.resolve_data_root(args.data),
         args.ablation, args.ablation_curve, args.long_horizon, args.real_takes, args.before,
-        args.model_on_takes,
+        args.model_on_takes, args.before_label,
     )
     out.write_text(text)
     print(f"wrote {out}")

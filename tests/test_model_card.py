@@ -125,7 +125,7 @@ def test_only_the_long_horizon_section_is_rewritten_in_an_existing_card(tmp_path
     results = RESULTS / "long_horizon_h36m.json"
     weights = ROOT / "motion_core" / "weights" / "dgcn-h36m.npz"
     model_card.main([str(weights), "--out", str(out), "--long-horizon", str(results),
-                     "--only-long-horizon"])
+                     "--only-sections"])
     section = model_card.long_horizon_section(
         shipped("dgcn-h36m"), json.loads(results.read_text()), results
     )
@@ -134,7 +134,7 @@ def test_only_the_long_horizon_section_is_rewritten_in_an_existing_card(tmp_path
     bare = tmp_path / "bare.md"
     bare.write_text(before)
     model_card.main([str(weights), "--out", str(bare), "--long-horizon", str(results),
-                     "--only-long-horizon"])
+                     "--only-sections"])
     assert bare.read_text() == before + "\n" + "\n".join(section).rstrip("\n") + "\n"
 
 
