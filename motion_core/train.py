@@ -17,16 +17,16 @@ checkpoint is chosen on it alone.
 Presets with ``extra_sets`` (``cpu-mixed``) also train on the rows that
 ``benchmarks/training_set.py`` builds (``--extra DIR``, default
 ``training_data/``): every tenth take of a set (in name order) is held out whole
-for validation, with windows of the model's input + 25 frames; half of each batch
-(``extra_fraction``) is drawn from the extra sets. The checkpoint is then chosen on
-the mean over the sets of each one's error over zero-velocity's on it, among the
-checkpoints whose error on the data set's own windows is at most
-``MAIN_SET_TOLERANCE`` above the starting weights' (the protocols must not regress),
-and the curve keeps each set's error too; every validated checkpoint's weights are
-kept in ``steps/`` so another choice can be made afterwards. ``init: shipped``
-starts from the shipped weights of the same model
-(``motion_core/weights/<kind>-<dataset>.npz``) and keeps their normalisation
-statistics.
+for validation, with windows of the model's input + 25 frames, and a share of each
+batch (``extra_fraction``) is drawn from the extra sets. The checkpoint is then
+chosen on the mean over the sets of each one's error over zero-velocity's on it,
+among the checkpoints whose error on the data set's own windows is at most
+``MAIN_SET_TOLERANCE`` above the starting weights' (the protocols must not
+regress); the curve keeps each set's error, and every validated checkpoint's
+weights are kept in ``steps/`` so another choice can be made afterwards.
+``init: shipped`` starts from the weights shipped now for the same model
+(``motion_core/weights/<kind>-<dataset>.npz``; once a fine-tuned model ships, a
+rerun starts from it) and keeps their normalisation statistics.
 
 Run folder (default ``runs/<kind>-<dataset>-<preset>``): ``last.pt`` (resume
 from it with ``--resume``), ``best.pt``, ``curve.csv`` (step, wall seconds,
