@@ -116,11 +116,12 @@ def main(argv: list[str] | None = None) -> int:
     skeleton = get_skeleton(SKELETON)
     predictors = {name: resolve_predictor(name, SKELETON) for name in args.models}
     takes = [t for t in json.loads(MANIFEST.read_text())["takes"] if t.get("humanoid", True)]
-    results = {}
+    results = {}  # take -> model -> variant -> ratio
     for take in takes:
         windows = take_windows(CORPUS / f"{take['id']}.{take['format']}", args.cuts)
         ratios = {}
         for name, predictor in predictors.items():
+            ratios[name] = {}
             for variant in args.variants:
                 per_cut = []
                 for motion in windows:
@@ -133,24 +134,24 @@ def main(argv: list[str] | None = None) -> int:
                     hold_error = np.linalg.norm(
                         pose_positions(hold, skeleton) - target, axis=-1).mean()
                     per_cut.append(model_error / max(hold_error, 1e-6))
-                ratios[f"{name} {variant}"] = float(np.mean(per_cut))
+                ratios[name][variant] = float(np.mean(per_cut))
         results[take["id"]] = ratios
-        print(take["id"], " ".join(f"{k}={v:.2f}" for k, v in ratios.items()), flush=True)
-    columns = list(next(iter(results.values())))
-    print("\n| take | " + " | ".join(columns) + " |")
+        print(take["id"], " ".join(f"{m} {v}={r:.2f}" for m, by in ratios.items()
+                                   for v, r in by.items()), flush=True)
+    columns = [(m, v) for m in args.models for v in args.variants]
+    summary = {m: {} for m in args.models}
+    for m, v in columns:
+        found = [r[m][v] for r in results.values()]
+        summary[m][v] = {"beats_hold": int(sum(x < 1 for x in found)),
+                         "mean_ratio": float(np.mean(found)), "worst": float(max(found))}
+    print("\n| take | " + " | ".join(f"{m} {v}" for m, v in columns) + " |")
     print("|---|" + "---|" * len(columns))
     for take, ratios in results.items():
-        print(f"| {take} | " + " | ".join(f"{ratios[c]:.2f}" for c in columns) + " |")
-    summary = {
-        c: {"beats_hold": int(sum(r[c] < 1 for r in results.values())),
-            "mean_ratio": float(np.mean([r[c] for r in results.values()])),
-            "worst": float(max(r[c] for r in results.values()))}
-        for c in columns
-    }
-    print("| beats hold | " + " | ".join(
-        f"{summary[c]['beats_hold']}/{len(results)}" for c in columns) + " |")
-    print("| mean ratio | " + " | ".join(f"{summary[c]['mean_ratio']:.2f}" for c in columns) + " |")
-    print("| worst | " + " | ".join(f"{summary[c]['worst']:.2f}" for c in columns) + " |")
+        print(f"| {take} | " + " | ".join(f"{ratios[m][v]:.2f}" for m, v in columns) + " |")
+    for label, key, form in (("beats hold", "beats_hold", f"{{}}/{len(results)}"),
+                             ("mean ratio", "mean_ratio", "{:.2f}"), ("worst", "worst", "{:.2f}")):
+        print(f"| {label} | " + " | ".join(form.format(summary[m][v][key]) for m, v in columns)
+              + " |")
     if args.out:
         args.out.write_text(json.dumps({"takes": results, "summary": summary}, indent=1))
     return 0

@@ -418,10 +418,10 @@ def model_on_takes_section(weights, path: Path) -> list[str]:
     """The model alone on the corpus, under the input variants that isolate a cause."""
     found = json.loads(path.read_text())
     kind = weights.meta["extra"].get("kind", weights.model)
-    columns = [c for c in found["summary"] if c.split(" ")[0] == kind]
-    if not columns:
+    if kind not in found["summary"]:
         return []
-    variants = [c.split(" ", 1)[1] for c in columns]
+    summary = found["summary"][kind]
+    variants = list(summary)
     lines = [
         "## On real takes, the model alone: what makes it lose", "",
         "From `benchmarks/model_on_takes.py`: the model continues 2 s of each corpus cut "
@@ -432,15 +432,15 @@ def model_on_takes_section(weights, path: Path) -> list[str]:
         "|---|" + "---|" * len(variants),
     ]
     for take, ratios in found["takes"].items():
-        lines.append(f"| {take} | " + " | ".join(f"{ratios[c]:.2f}" for c in columns) + " |")
-    summary = found["summary"]
+        lines.append(f"| {take} | " + " | ".join(f"{ratios[kind][v]:.2f}" for v in variants)
+                     + " |")
     count = len(found["takes"])
     lines += [
         "| **beats holding** | " + " | ".join(
-            f"{summary[c]['beats_hold']}/{count}" for c in columns) + " |",
+            f"{summary[v]['beats_hold']}/{count}" for v in variants) + " |",
         "| **mean ratio** | " + " | ".join(
-            f"{summary[c]['mean_ratio']:.2f}" for c in columns) + " |",
-        "| **worst** | " + " | ".join(f"{summary[c]['worst']:.2f}" for c in columns) + " |",
+            f"{summary[v]['mean_ratio']:.2f}" for v in variants) + " |",
+        "| **worst** | " + " | ".join(f"{summary[v]['worst']:.2f}" for v in variants) + " |",
     ]
     return lines + [""]
 
