@@ -32,9 +32,11 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import bpy  # noqa: E402
 import numpy as np  # noqa: E402
+from real_takes import cut_frames  # noqa: E402  (the real-take benchmark's cuts)
 
 from blender_addon import rig  # noqa: E402
 from motion_cli.batch import load_input  # noqa: E402
@@ -49,14 +51,6 @@ SKELETON = "h36m"
 HISTORY_ROWS, FUTURE_ROWS = 50, 25  # 2 s and 1 s at 25 Hz
 VARIANTS = ("as-is", "z-clipped", "root-still", "one-second", "raw")
 CLIP_Z = 3.0
-
-
-def cut_frames(start: float, end: float, fps: float, count: int) -> np.ndarray:
-    """The real-take benchmark's cuts (35 % .. 80 % of the take)."""
-    sys.path.insert(0, str(ROOT / "benchmarks"))
-    import real_takes
-
-    return real_takes.cut_frames(start, end, fps, count)
 
 
 def take_windows(path: Path, cuts: int) -> list[np.ndarray]:
