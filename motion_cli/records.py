@@ -71,13 +71,17 @@ def write_json(path: Path, value: object) -> None:
 
 # ---- one input's folder --------------------------------------------------------
 def begin_input(folder: Path) -> None:
-    """Mark ``folder`` as being written: the marker first, an earlier record gone."""
+    """Mark ``folder`` as being written: the marker first, an earlier record gone, and
+    the temporary files of a run that died writing (a killed Blender) with it; one run
+    of an input writes its folder at a time, so none of them is still being written."""
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise OutputError(error.errno, f"cannot make {folder}: {error.strerror}") from error
     write_text(folder / INCOMPLETE, INCOMPLETE_TEXT)
     (folder / RECORD).unlink(missing_ok=True)
+    for stale in folder.glob(".*.partial"):
+        stale.unlink(missing_ok=True)
 
 
 def finish_input(folder: Path, row: dict) -> None:

@@ -58,3 +58,15 @@ def test_a_record_left_by_another_input_is_not_taken(tmp_path):
     records.finish_input(tmp_path / "walk", {"input": "x/walk.bvh", "status": "ok"})
     assert records.read_record(tmp_path / "walk", Path("y/walk.bvh")) is None
     assert records.read_record(tmp_path / "walk", Path("x/walk.bvh"))["status"] == "ok"
+
+
+def test_an_input_begun_again_drops_what_a_killed_run_was_writing(tmp_path):
+    folder = tmp_path / "walk"
+    folder.mkdir()
+    stale = folder / ".errors.png.4242.partial"  # a Blender killed mid-write left it
+    stale.write_bytes(b"half a png")
+    kept = folder / "errors.png"
+    kept.write_bytes(b"an earlier run's")
+    records.begin_input(folder)
+    assert not stale.exists() and kept.exists()
+    assert (folder / records.INCOMPLETE).is_file()
